@@ -1,0 +1,48 @@
+"""The ``follower`` command line: ``run``, ``diagram``, ``detect``, ``bench-detectors``.
+
+Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
+``run(args) -> int``; this file only dispatches. User errors (:class:`UserError`) print one
+line and exit 2; Ctrl-C exits 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from follower.errors import UserError
+
+# subcommand -> (module, help). Modules are imported lazily so `follower --help` is instant.
+SUBCOMMANDS = {
+    "run": ("diagrams.follow", "simulate a scene; record, replay, live Meshcat"),
+    "diagram": ("diagrams.follow_graph", "draw the wired diagram of a scene as SVG"),
+    "detect": ("follower.perception.detect_cli", "run a marker detector on image files"),
+    "bench-detectors": ("diagrams.detector_bench", "the thesis's table 5.1 for each detector"),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="follower", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    argv = sys.argv[1:] if argv is None else argv
+    wanted = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+    modules = {}
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_text)
+        if name == wanted or wanted is None and any(a in ("-h", "--help") for a in argv[1:]):
+            modules[name] = importlib.import_module(module_name)
+            modules[name].add_arguments(p)
+    args = parser.parse_args(argv)
+    try:
+        return int(modules[args.command].run(args) or 0)
+    except UserError as error:
+        print(f"follower {args.command}: error: {error}", file=sys.stderr)
+        return UserError.exit_code
+    except KeyboardInterrupt:
+        print(f"follower {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
