@@ -1,0 +1,221 @@
+"""The robot's colour camera: a plain ``RgbdSensor`` on a VTK renderer with explicit lights.
+
+The pure helper :func:`intrinsics` needs no pydrake; the builders import it lazily.
+
+Camera optical frame ``C`` (Drake/OpenCV): +z along the optical axis, +x image right,
++y image down (see :mod:`follower.conventions`). The principal point is Drake's default,
+the pixel-centre convention ``c = (size - 1) / 2``, which matches OpenCV's pixel indexing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass(kw_only=True)
+class LightParams:
+    """One light of the renderer.
+
+    Attributes:
+        type: ``"directional"`` or ``"point"`` (Drake ``LightParameter.type``).
+        frame: ``"world"`` or ``"camera"`` (camera lights move with the camera).
+        direction: for directional lights, the direction the light travels, in ``frame``.
+        position_m: for point lights, the position in ``frame`` [m].
+        intensity: brightness multiplier (1.0 = full white).
+    """
+
+    type: str = "directional"
+    frame: str = "world"
+    direction: list[float] = field(default_factory=lambda: [0.3, 0.2, -1.0])
+    position_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    intensity: float = 0.6
+
+
+def _default_lights() -> list[LightParams]:
+    # A sun from above (lights the floor) and a soft light from the camera (lights faces
+    # towards it, such as the marker on a person's back). Together with the ambient term
+    # a frontal white face renders near 230/255 and the floor is not black.
+    return [
+        LightParams(type="directional", frame="world", direction=[0.3, 0.2, -1.0],
+                    intensity=0.55),
+        LightParams(type="directional", frame="camera", direction=[0.0, 0.0, 1.0],
+                    intensity=0.45),
+    ]
+
+
+@dataclass(kw_only=True)
+class CameraParams:
+    """The robot's camera (standard conditions: 512 x 512, 60 deg horizontal FOV).
+
+    Attributes:
+        width_px: image width [px].
+        height_px: image height [px].
+        horizontal_fov_deg: horizontal field of view [deg] (square pixels: fy = fx).
+        rate_hz: frame rate [Hz] (the detector's periodic event renders a frame).
+        near_clip_m: near clipping plane [m].
+        far_clip_m: far clipping plane [m].
+        renderer_name: name of the render engine registered with the SceneGraph.
+        ambient: ambient light (0..1) applied through the renderer's lights: VTK has no
+            separate ambient term here, so it is emulated by a camera-fixed light of this
+            intensity added to ``lights``.
+        lights: the explicit lights (the default headlight renders a flat floor black).
+        background_rgb: clear colour (sky), 0..1.
+    """
+
+    width_px: int = 512
+    height_px: int = 512
+    horizontal_fov_deg: float = 60.0
+    rate_hz: float = 10.0
+    near_clip_m: float = 0.05
+    far_clip_m: float = 60.0
+    renderer_name: str = "vtk"
+    ambient: float = 0.25
+    lights: list[LightParams] = field(default_factory=_default_lights)
+    background_rgb: list[float] = field(default_factory=lambda: [0.8, 0.9, 1.0])
+
+    def validate(self) -> None:
+        """Raises ValueError naming the field if a value is out of range."""
+        for name in ("width_px", "height_px"):
+            value = getattr(self, name)
+            if int(value) != value or value < 8:
+                raise ValueError(f"CameraParams.{name} must be an integer >= 8, got {value}")
+        if not 1.0 <= self.horizontal_fov_deg <= 170.0:
+            raise ValueError(
+                "CameraParams.horizontal_fov_deg must be in [1, 170], "
+                f"got {self.horizontal_fov_deg}"
+            )
+        if not self.rate_hz > 0.0:
+            raise ValueError(f"CameraParams.rate_hz must be > 0, got {self.rate_hz}")
+        if not 0.0 < self.near_clip_m < self.far_clip_m:
+            raise ValueError(
+                "CameraParams.near_clip_m and far_clip_m must satisfy 0 < near < far, "
+                f"got {self.near_clip_m}, {self.far_clip_m}"
+            )
+        if not 0.0 <= self.ambient <= 1.0:
+            raise ValueError(f"CameraParams.ambient must be in [0, 1], got {self.ambient}")
+        for i, light in enumerate(self.lights):
+            if light.type not in ("directional", "point"):
+                raise ValueError(
+                    f"CameraParams.lights[{i}].type must be 'directional' or 'point', "
+                    f"got {light.type!r}"
+                )
+            if light.frame not in ("world", "camera"):
+                raise ValueError(
+                    f"CameraParams.lights[{i}].frame must be 'world' or 'camera', "
+                    f"got {light.frame!r}"
+                )
+            if light.intensity < 0.0:
+                raise ValueError(f"CameraParams.lights[{i}].intensity must be >= 0")
+        if len(self.background_rgb) != 3:
+            raise ValueError("CameraParams.background_rgb must have 3 values")
+
+
+def intrinsics(params: CameraParams) -> tuple[float, float, float, float]:
+    """Pinhole intrinsics ``(fx, fy, cx, cy)`` [px] of the camera.
+
+    ``fx = (w / 2) / tan(fov_h / 2)`` (thesis eq. 3.6 inverted), ``fy = fx`` (square pixels),
+    ``c = (size - 1) / 2`` (Drake's ``CameraInfo`` default, pixel centres at integers).
+    """
+    params.validate()
+    fx = 0.5 * params.width_px / math.tan(0.5 * math.radians(params.horizontal_fov_deg))
+    return fx, fx, 0.5 * (params.width_px - 1), 0.5 * (params.height_px - 1)
+
+
+def camera_matrix(params: CameraParams):
+    """The 3x3 OpenCV camera matrix K of :func:`intrinsics`."""
+    import numpy as np
+
+    fx, fy, cx, cy = intrinsics(params)
+    return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+
+
+def render_engine_params(params: CameraParams):
+    """``RenderEngineVtkParams`` with the explicit lights (and ambient) of ``params``."""
+    import numpy as np
+    from pydrake.geometry import LightParameter, RenderEngineVtkParams, Rgba
+
+    params.validate()
+    lights = []
+    if params.ambient > 0.0:
+        lights.append(LightParameter(type="directional", frame="camera",
+                                     direction=[0.0, 0.0, 1.0], intensity=params.ambient,
+                                     color=Rgba(1.0, 1.0, 1.0, 1.0)))
+    for light in params.lights:
+        kwargs = dict(type=light.type, frame=light.frame, intensity=light.intensity,
+                      color=Rgba(1.0, 1.0, 1.0, 1.0))
+        if light.type == "directional":
+            direction = np.asarray(light.direction, dtype=float)
+            norm = np.linalg.norm(direction)
+            if not norm > 0.0:
+                raise ValueError("CameraParams.lights[].direction must be non-zero")
+            kwargs["direction"] = direction / norm
+        else:
+            kwargs["position"] = np.asarray(light.position_m, dtype=float)
+        lights.append(LightParameter(**kwargs))
+    return RenderEngineVtkParams(lights=lights,
+                                 default_clear_color=np.asarray(params.background_rgb, float))
+
+
+def add_vtk_renderer(scene_graph, name: str = "vtk", params: CameraParams | None = None) -> str:
+    """Adds a VTK render engine called ``name`` with explicit lights; returns ``name``.
+
+    Does nothing if the scene graph already has a renderer of that name.
+    """
+    from pydrake.geometry import MakeRenderEngineVtk
+
+    params = params or CameraParams()
+    if scene_graph.HasRenderer(name):
+        return name
+    scene_graph.AddRenderer(name, MakeRenderEngineVtk(render_engine_params(params)))
+    return name
+
+
+def make_color_depth_cameras(params: CameraParams):
+    """``(ColorRenderCamera, DepthRenderCamera)`` for ``params`` (sensor frame = C)."""
+    from pydrake.geometry import (
+        ClippingRange,
+        ColorRenderCamera,
+        DepthRange,
+        DepthRenderCamera,
+        RenderCameraCore,
+    )
+    from pydrake.math import RigidTransform
+    from pydrake.systems.sensors import CameraInfo
+
+    fx, fy, cx, cy = intrinsics(params)
+    info = CameraInfo(width=int(params.width_px), height=int(params.height_px),
+                      focal_x=fx, focal_y=fy, center_x=cx, center_y=cy)
+    core = RenderCameraCore(params.renderer_name, info,
+                            ClippingRange(params.near_clip_m, params.far_clip_m),
+                            RigidTransform())
+    color = ColorRenderCamera(core, False)
+    depth = DepthRenderCamera(core, DepthRange(params.near_clip_m * 1.01,
+                                               params.far_clip_m * 0.99))
+    return color, depth
+
+
+def add_rgbd_camera(builder, scene_graph, parent_frame_id, X_PC, params: CameraParams,
+                    name: str = "camera"):
+    """Adds a plain ``RgbdSensor`` (renders only when a port is evaluated) to ``builder``.
+
+    Args:
+        builder: the ``DiagramBuilder`` holding ``scene_graph``.
+        scene_graph: the ``SceneGraph``; a VTK renderer ``params.renderer_name`` is added
+            if missing (:func:`add_vtk_renderer`).
+        parent_frame_id: ``FrameId`` the camera is rigidly attached to (e.g.
+            ``plant.GetBodyFrameIdOrThrow(body.index())``).
+        X_PC: pose of the optical frame C in the parent frame.
+        params: :class:`CameraParams`.
+        name: system name.
+
+    Returns the ``RgbdSensor``; its ``query_object`` input is connected to the scene graph.
+    Its ``color_image`` output port is an ``ImageRgba8U``.
+    """
+    from pydrake.systems.sensors import RgbdSensor
+
+    add_vtk_renderer(scene_graph, params.renderer_name, params)
+    color, depth = make_color_depth_cameras(params)
+    sensor = builder.AddNamedSystem(name, RgbdSensor(parent_frame_id, X_PC, color, depth))
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    return sensor
