@@ -1,0 +1,357 @@
+"""Track management around the constant-velocity filter (SPEC §3.4, design rules 1-2).
+
+One track, one target, never switched (rule 1): a Mahalanobis gate rejects measurements
+inconsistent with the track (another marker, a reflection); while the marker is not seen the
+filter predicts only; the track is declared lost when its position uncertainty passes a bound
+or it has coasted too long, and is then re-acquired from the next measurement anywhere
+(rule 2: the robot finds the target again once it comes back into view).
+
+Status machine (:class:`TrackStatus`, numeric values are part of the output contract)::
+
+    WAITING  --first usable measurement-------------------------------> TRACKING
+    TRACKING --measurement accepted by the gate----------------------> TRACKING
+    TRACKING --no measurement, or rejected by the gate---------------> COASTING
+    COASTING --measurement accepted by the gate (near the prediction)-> TRACKING
+    COASTING --sqrt(lambda_max(P_xy)) > lost_position_sigma_m
+               or time since last accepted > max_coast_time_s---------> LOST
+    LOST     --any usable measurement (re-initialise at it)-----------> TRACKING
+
+While WAITING the estimate sits ``reference_distance_m`` straight ahead of the robot with
+zero velocity, so the controller sees zero distance error and zero bearing: a robot that has
+not seen the target yet stays put. While LOST the estimate holds the last predicted position
+with zero velocity (the robot goes to where the target was last believed to be) and the
+covariance is frozen.
+
+A measurement is usable when ``valid`` is set, its stamp is finite and newer than the last
+stamp used (one frame is never used twice, whether it was accepted or gated out), and range
+and bearing are finite with ``range > 0``. A NaN or infinite measurement is rejected without
+touching the filter. Each measurement is converted into ``W`` with the robot pose at its
+stamp (linear interpolation between the pose stored at the previous step and the current
+one), the filter is predicted to the stamp, updated, and predicted on to the step time.
+
+Pure module: numpy only, no pydrake. (No ``from __future__ import annotations`` here:
+``pydrake.common.yaml.yaml_load_typed`` reads ``dataclasses.fields(...).type``, which that
+import turns into strings, and then fails on ``list[float]`` fields.)
+"""
+
+import dataclasses
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from follower.conventions import (
+    MEAS_BEARING,
+    MEAS_RANGE,
+    MEAS_STAMP,
+    MEAS_VALID,
+    MEASUREMENT_SIZE,
+)
+from follower.estimation import kalman
+from follower.estimation.target_geometry import (
+    interpolate_pose,
+    measurement_to_world,
+    point_ahead,
+    target_distance_bearing,
+)
+
+
+class TrackStatus(enum.IntEnum):
+    """Track status; the numeric values are what the ``track_status`` port carries."""
+
+    WAITING = 0  #: no detection yet; estimate keeps the robot still
+    TRACKING = 1  #: a measurement was accepted at this step
+    COASTING = 2  #: predicting only (marker unseen or gated out)
+    LOST = 3  #: coasted too long / too uncertain; re-acquire anywhere
+
+
+@dataclass(kw_only=True)
+class TrackerParams:
+    """Parameters of the target tracker (filter noise, gate and track management).
+
+    Range noise grows with range like the pinhole range of eq. 3.5 (``d = f X / x``, a pixel
+    error ``sigma_px`` on the side ``x`` gives ``sigma_d = d^2 sigma_px / (f X)``):
+    ``sigma_range = range_sigma_m + range_sigma_coeff_per_m * range^2``. The default
+    coefficient is ``0.5 px / (443 px * 0.10 m)`` for the standard 512 px, 60 deg camera.
+    """
+
+    period_s: float = 0.1
+    """Update period [s] (the camera rate)."""
+    camera_offset_m: list[float] = field(default_factory=lambda: [0.12, 0.0])
+    """(x, y) of the camera's optical centre in B [m]."""
+    range_sigma_m: float = 0.02
+    """Range noise floor [m] (1 sigma)."""
+    range_sigma_coeff_per_m: float = 0.011
+    """Quadratic range-noise coefficient [1/m]: adds ``coeff * range^2`` to the range sigma."""
+    bearing_sigma_rad: float = 0.01
+    """Bearing noise [rad] (1 sigma); becomes ``range * sigma`` across the line of sight."""
+    acceleration_sigma_mps2: float = 1.0
+    """Target acceleration noise [m/s^2] (1 sigma, discrete white-noise acceleration)."""
+    initial_velocity_sigma_mps: float = 1.0
+    """Velocity uncertainty [m/s] (1 sigma) of a newly (re-)initialised track."""
+    gate_mahalanobis_sq: float = 13.8
+    """Gate on the squared Mahalanobis distance of the innovation (chi-square, 2 dof:
+    13.8 = 99.9 %, 9.21 = 99 %)."""
+    lost_position_sigma_m: float = 1.0
+    """The track is lost when the largest position standard deviation exceeds this [m]."""
+    max_coast_time_s: float = 3.0
+    """The track is lost after this long [s] without an accepted measurement."""
+    reference_distance_m: float = 1.0
+    """Where the estimate sits (straight ahead of the robot) before the first detection [m]."""
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raises ValueError naming the first bad field."""
+        positive = (
+            "period_s",
+            "range_sigma_m",
+            "bearing_sigma_rad",
+            "initial_velocity_sigma_mps",
+            "gate_mahalanobis_sq",
+            "lost_position_sigma_m",
+            "max_coast_time_s",
+            "reference_distance_m",
+        )
+        non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2")
+        for name in positive + non_negative:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"TrackerParams.{name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"TrackerParams.{name} must be finite, got {value!r}")
+            if name in positive and not value > 0.0:
+                raise ValueError(f"TrackerParams.{name} must be > 0, got {value!r}")
+            if name in non_negative and value < 0.0:
+                raise ValueError(f"TrackerParams.{name} must be >= 0, got {value!r}")
+        offset = self.camera_offset_m
+        if (
+            not isinstance(offset, list | tuple)
+            or len(offset) != 2
+            or not all(isinstance(v, int | float) and math.isfinite(v) for v in offset)
+        ):
+            raise ValueError(
+                f"TrackerParams.camera_offset_m must be two finite numbers [x, y], got {offset!r}"
+            )
+
+    def range_sigma(self, range_m: float) -> float:
+        """Range standard deviation [m] at ``range_m``."""
+        return self.range_sigma_m + self.range_sigma_coeff_per_m * range_m**2
+
+
+@dataclass
+class TrackState:
+    """Everything the tracker carries from one step to the next (all numbers).
+
+    ``pose`` / ``pose_time_s`` are the robot pose and time of the previous step, used to
+    convert a measurement taken between two steps with the pose at its stamp.
+    """
+
+    mean: np.ndarray  # [x, y, vx, vy] in W
+    covariance: np.ndarray  # 4x4
+    status: TrackStatus
+    range_bearing: np.ndarray  # [d_m, phi_rad] for the controller (eqs. 3.20-3.21)
+    filter_time_s: float  # time the mean refers to
+    last_stamp_s: float = -math.inf  # stamp of the last measurement consumed
+    last_seen_s: float = -math.inf  # stamp of the last accepted measurement
+    pose_time_s: float = -math.inf
+    pose: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    #: Size of :meth:`bookkeeping` (filter, stamp, seen and pose times, pose x, y, h).
+    BOOKKEEPING_SIZE = 7
+
+    def bookkeeping(self) -> np.ndarray:
+        """Timers and the stored pose as one vector (for a Drake discrete-state group)."""
+        return np.array(
+            [self.filter_time_s, self.last_stamp_s, self.last_seen_s, self.pose_time_s,
+             *np.asarray(self.pose, dtype=float)]
+        )
+
+    @classmethod
+    def from_vectors(cls, mean, covariance_flat, status, range_bearing, bookkeeping):
+        """Inverse of (mean, covariance.ravel(), [status], range_bearing, bookkeeping())."""
+        b = np.asarray(bookkeeping, dtype=float)
+        return cls(
+            mean=np.array(mean, dtype=float),
+            covariance=np.array(covariance_flat, dtype=float).reshape(4, 4),
+            status=TrackStatus(int(round(float(np.asarray(status).ravel()[0])))),
+            range_bearing=np.array(range_bearing, dtype=float),
+            filter_time_s=float(b[0]),
+            last_stamp_s=float(b[1]),
+            last_seen_s=float(b[2]),
+            pose_time_s=float(b[3]),
+            pose=b[4:7].copy(),
+        )
+
+    def position_sigma_m(self) -> float:
+        """Largest position standard deviation [m]: sqrt of the top eigenvalue of ``P_xy``."""
+        return math.sqrt(max(float(np.linalg.eigvalsh(self.covariance[:2, :2])[-1]), 0.0))
+
+
+@dataclass
+class StepReport:
+    """What one step did with its measurement (for tests, logs and benchmarks)."""
+
+    outcome: str  # "none", "stale", "invalid", "initialized", "accepted", "gated"
+    mahalanobis_sq: float = math.nan
+
+
+def _is_finite(values) -> bool:
+    return bool(np.all(np.isfinite(np.asarray(values, dtype=float))))
+
+
+class TrackManager:
+    """The tracker's step function over a :class:`TrackState` (pure; see module docstring)."""
+
+    def __init__(self, params: TrackerParams | None = None):
+        self.params = params if params is not None else TrackerParams()
+        self.params.validate()
+
+    # -- construction -------------------------------------------------------------------
+    def initial_state(self, pose: Sequence[float] = (0.0, 0.0, 0.0), time_s: float = 0.0):
+        """A WAITING track: estimate ``reference_distance_m`` straight ahead of ``pose``."""
+        p = self.params
+        state = TrackState(
+            mean=np.zeros(4),
+            covariance=self._waiting_covariance(),
+            status=TrackStatus.WAITING,
+            range_bearing=np.array([p.reference_distance_m, 0.0]),
+            filter_time_s=float(time_s),
+        )
+        state.mean[:2] = point_ahead(pose, p.reference_distance_m)
+        return state
+
+    def _waiting_covariance(self) -> np.ndarray:
+        p = self.params
+        return np.diag(
+            [p.lost_position_sigma_m**2] * 2 + [p.initial_velocity_sigma_mps**2] * 2
+        )
+
+    def measurement_covariance(self, range_m: float, direction_rad: float) -> np.ndarray:
+        """``R`` in ``W`` for a measurement at ``range_m`` in world direction ``direction_rad``."""
+        p = self.params
+        return kalman.polar_measurement_covariance(
+            range_m, direction_rad, p.range_sigma(range_m), p.bearing_sigma_rad
+        )
+
+    # -- the step -----------------------------------------------------------------------
+    def step(
+        self,
+        state: TrackState,
+        *,
+        time_s: float,
+        pose: Sequence[float],
+        measurement: Sequence[float],
+    ) -> tuple[TrackState, StepReport]:
+        """Advances the track to ``time_s`` using ``measurement`` (conventions layout).
+
+        ``pose`` is the robot pose ``[x, y, h]`` at ``time_s``. Returns a new state (the input
+        is not modified) and a report of what happened to the measurement.
+        """
+        p = self.params
+        s = dataclasses.replace(
+            state,
+            mean=np.array(state.mean, dtype=float),
+            covariance=np.array(state.covariance, dtype=float),
+            range_bearing=np.array(state.range_bearing, dtype=float),
+            pose=np.array(state.pose, dtype=float),
+        )
+        time_s = float(time_s)
+        pose_now = np.asarray(pose, dtype=float)
+        pose_ok = pose_now.shape == (3,) and _is_finite(pose_now)
+        if not pose_ok:
+            # A broken pose must not corrupt the track: fall back to the last good one.
+            pose_now = s.pose.copy()
+
+        report = StepReport("none")
+        z = None  # usable measurement: (stamp, world xy, R)
+        m = np.asarray(measurement, dtype=float).ravel()
+        if m.shape == (MEASUREMENT_SIZE,) and m[MEAS_VALID] > 0.5:
+            stamp = float(m[MEAS_STAMP])
+            if not math.isfinite(stamp):
+                report = StepReport("invalid")
+            elif stamp <= s.last_stamp_s:
+                report = StepReport("stale")
+            else:
+                s.last_stamp_s = stamp  # consumed now, whatever happens to it next
+                range_m, bearing = float(m[MEAS_RANGE]), float(m[MEAS_BEARING])
+                if not (pose_ok and math.isfinite(range_m) and math.isfinite(bearing)
+                        and range_m > 0.0):
+                    report = StepReport("invalid")
+                else:
+                    t_meas = min(stamp, time_s)
+                    pose_meas = interpolate_pose(
+                        t_meas, s.pose_time_s, s.pose, time_s, pose_now
+                    )
+                    xy = measurement_to_world(range_m, bearing, pose_meas, p.camera_offset_m)
+                    R = self.measurement_covariance(range_m, pose_meas[2] + bearing)
+                    if _is_finite(xy) and _is_finite(R):
+                        z = (t_meas, xy, R)
+                    else:
+                        report = StepReport("invalid")
+
+        if s.status in (TrackStatus.WAITING, TrackStatus.LOST):
+            if z is not None:
+                t_meas, xy, R = z
+                s.mean = np.array([xy[0], xy[1], 0.0, 0.0])
+                s.covariance = np.zeros((4, 4))
+                s.covariance[:2, :2] = R
+                s.covariance[2:, 2:] = np.eye(2) * p.initial_velocity_sigma_mps**2
+                s.filter_time_s = t_meas
+                s.last_seen_s = t_meas
+                s.status = TrackStatus.TRACKING
+                report = StepReport("initialized")
+                self._predict_to(s, time_s)
+            elif s.status == TrackStatus.WAITING:
+                s.mean = np.zeros(4)
+                s.mean[:2] = point_ahead(pose_now, p.reference_distance_m)
+                s.covariance = self._waiting_covariance()
+                s.filter_time_s = time_s
+            else:  # LOST: hold position, zero velocity, frozen covariance.
+                s.mean[2:] = 0.0
+                s.filter_time_s = time_s
+        else:
+            accepted = False
+            if z is not None:
+                t_meas, xy, R = z
+                self._predict_to(s, t_meas)
+                y, S = kalman.innovation(s.mean, s.covariance, xy, R)
+                d2 = kalman.mahalanobis_squared(y, S)
+                if d2 <= p.gate_mahalanobis_sq:
+                    s.mean, s.covariance = kalman.update(s.mean, s.covariance, xy, R)
+                    s.last_seen_s = t_meas
+                    accepted = True
+                    report = StepReport("accepted", d2)
+                else:
+                    report = StepReport("gated", d2)
+            self._predict_to(s, time_s)
+            if accepted:
+                s.status = TrackStatus.TRACKING
+            elif (
+                time_s - s.last_seen_s > p.max_coast_time_s
+                or s.position_sigma_m() > p.lost_position_sigma_m
+            ):
+                s.status = TrackStatus.LOST
+                s.mean[2:] = 0.0
+            else:
+                s.status = TrackStatus.COASTING
+
+        if s.status == TrackStatus.WAITING:
+            s.range_bearing = np.array([p.reference_distance_m, 0.0])
+        else:
+            s.range_bearing = np.array(target_distance_bearing(s.mean[:2], pose_now))
+        if pose_ok:
+            s.pose = pose_now.copy()
+            s.pose_time_s = time_s
+        return s, report
+
+    def _predict_to(self, s: TrackState, time_s: float) -> None:
+        dt = time_s - s.filter_time_s
+        if dt > 0.0:
+            s.mean, s.covariance = kalman.predict(
+                s.mean, s.covariance, dt, self.params.acceleration_sigma_mps2
+            )
+            s.filter_time_s = time_s

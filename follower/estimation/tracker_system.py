@@ -1,0 +1,128 @@
+"""TargetTracker: the Drake LeafSystem around :mod:`follower.estimation.target_tracker`."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from follower.conventions import MEASUREMENT_SIZE, POSE_SIZE
+from follower.estimation.target_tracker import (
+    TrackerParams,
+    TrackManager,
+    TrackState,
+    TrackStatus,
+)
+
+__all__ = ["TargetTracker", "TrackerParams", "TrackStatus"]
+
+
+class TargetTracker(LeafSystem):
+    """World-frame constant-velocity Kalman tracker of the followed target (SPEC §3.4).
+
+    .. pydrake_system::
+
+        name: TargetTracker
+        input_ports:
+        - measurement
+        - pose_estimate
+        output_ports:
+        - target_estimate
+        - target_covariance
+        - track_status
+        - target_range_bearing
+
+    Ports (layouts of :mod:`follower.conventions`):
+
+    * ``measurement``: ``[valid, range_m, bearing_rad, stamp_s]`` from the marker detector.
+    * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of ``B`` in ``W`` (odometry).
+    * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W``.
+    * ``target_covariance``: the 4x4 covariance of ``target_estimate``, row-major (16).
+    * ``track_status``: ``[TrackStatus]`` (0 waiting, 1 tracking, 2 coasting, 3 lost).
+    * ``target_range_bearing``: ``[d_m, phi_rad]`` for the controller (eqs. 3.20-3.21, bearing
+      positive to the left), computed at the last update with the pose at that time.
+
+    All outputs are discrete state (``DeclareStateOutputPort``): no direct feedthrough, so the
+    tracker is safe inside the control loop. Outputs at time ``t`` hold the result of the
+    last update at or before ``t``.
+
+    Args:
+        params: :class:`TrackerParams` (defaults if None).
+
+    Update law, every ``params.period_s`` seconds (offset 0), with ``m`` and ``p`` the input
+    values at the update time ``t``::
+
+        state[n+1] = TrackManager(params).step(state[n], time_s=t, pose=p, measurement=m)
+
+    i.e. the measurement (if fresh, finite and inside the Mahalanobis gate) is converted into
+    ``W`` with the pose at its stamp, the filter is predicted to the stamp
+    (``x = F x, P = F P F^T + Q``), updated (``H = [I 0]``) and predicted on to ``t``; see
+    :mod:`follower.estimation.target_tracker` for the status rules. The initial state is
+    WAITING with the estimate ``reference_distance_m`` straight ahead of the origin pose.
+    """
+
+    def __init__(self, params: TrackerParams | None = None):
+        super().__init__()
+        self._params = params if params is not None else TrackerParams()
+        self._params.validate()
+        self._manager = TrackManager(self._params)
+        initial = self._manager.initial_state()
+
+        self._measurement_port = self.DeclareVectorInputPort(
+            "measurement", BasicVector(MEASUREMENT_SIZE)
+        )
+        self._pose_port = self.DeclareVectorInputPort("pose_estimate", BasicVector(POSE_SIZE))
+
+        self._mean_index = self.DeclareDiscreteState(initial.mean)
+        self._covariance_index = self.DeclareDiscreteState(initial.covariance.ravel())
+        self._status_index = self.DeclareDiscreteState(np.array([float(initial.status)]))
+        self._range_bearing_index = self.DeclareDiscreteState(initial.range_bearing)
+        self._bookkeeping_index = self.DeclareDiscreteState(initial.bookkeeping())
+
+        self._estimate_port = self.DeclareStateOutputPort("target_estimate", self._mean_index)
+        self._covariance_port = self.DeclareStateOutputPort(
+            "target_covariance", self._covariance_index
+        )
+        self._status_port = self.DeclareStateOutputPort("track_status", self._status_index)
+        self._range_bearing_port = self.DeclareStateOutputPort(
+            "target_range_bearing", self._range_bearing_index
+        )
+
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._params.period_s, offset_sec=0.0, update=self._update
+        )
+
+    @property
+    def params(self) -> TrackerParams:
+        return self._params
+
+    def read_state(self, context) -> TrackState:
+        """The pure :class:`TrackState` held in ``context`` (a copy)."""
+        return TrackState.from_vectors(
+            context.get_discrete_state(self._mean_index).value(),
+            context.get_discrete_state(self._covariance_index).value(),
+            context.get_discrete_state(self._status_index).value(),
+            context.get_discrete_state(self._range_bearing_index).value(),
+            context.get_discrete_state(self._bookkeeping_index).value(),
+        )
+
+    def _update(self, context, discrete_state):
+        state = self.read_state(context)
+        new_state, _ = self._manager.step(
+            state,
+            time_s=context.get_time(),
+            pose=self._pose_port.Eval(context),
+            measurement=self._measurement_port.Eval(context),
+        )
+        discrete_state.get_mutable_vector(self._mean_index).SetFromVector(new_state.mean)
+        discrete_state.get_mutable_vector(self._covariance_index).SetFromVector(
+            new_state.covariance.ravel()
+        )
+        discrete_state.get_mutable_vector(self._status_index).SetFromVector(
+            [float(new_state.status)]
+        )
+        discrete_state.get_mutable_vector(self._range_bearing_index).SetFromVector(
+            new_state.range_bearing
+        )
+        discrete_state.get_mutable_vector(self._bookkeeping_index).SetFromVector(
+            new_state.bookkeeping()
+        )
