@@ -3,8 +3,11 @@
 The pure helper :func:`intrinsics` needs no pydrake; the builders import it lazily.
 
 Camera optical frame ``C`` (Drake/OpenCV): +z along the optical axis, +x image right,
-+y image down (see :mod:`follower.conventions`). The principal point is Drake's default,
-the pixel-centre convention ``c = (size - 1) / 2``, which matches OpenCV's pixel indexing.
++y image down (see :mod:`follower.conventions`). Pixel coordinates here are OpenCV's
+(pixel centres at integers), principal point at the image centre ``c = (size - 1) / 2``.
+Drake's ``CameraInfo`` puts the origin at the top-left corner of the top-left pixel (pixel
+centres at +0.5), so the camera is built with ``center = c + 0.5 = size / 2`` (measured: a
+centred marker renders centred on OpenCV column 255.5 of 512).
 """
 
 from __future__ import annotations
@@ -115,7 +118,7 @@ def intrinsics(params: CameraParams) -> tuple[float, float, float, float]:
     """Pinhole intrinsics ``(fx, fy, cx, cy)`` [px] of the camera.
 
     ``fx = (w / 2) / tan(fov_h / 2)`` (thesis eq. 3.6 inverted), ``fy = fx`` (square pixels),
-    ``c = (size - 1) / 2`` (Drake's ``CameraInfo`` default, pixel centres at integers).
+    ``c = (size - 1) / 2`` in OpenCV pixel coordinates (pixel centres at integers).
     """
     params.validate()
     fx = 0.5 * params.width_px / math.tan(0.5 * math.radians(params.horizontal_fov_deg))
@@ -185,7 +188,7 @@ def make_color_depth_cameras(params: CameraParams):
 
     fx, fy, cx, cy = intrinsics(params)
     info = CameraInfo(width=int(params.width_px), height=int(params.height_px),
-                      focal_x=fx, focal_y=fy, center_x=cx, center_y=cy)
+                      focal_x=fx, focal_y=fy, center_x=cx + 0.5, center_y=cy + 0.5)
     core = RenderCameraCore(params.renderer_name, info,
                             ClippingRange(params.near_clip_m, params.far_clip_m),
                             RigidTransform())

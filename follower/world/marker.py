@@ -11,7 +11,6 @@ Only :func:`add_marker_visual` needs pydrake (imported inside it), so the image 
 helpers can be used by the pure perception modules and tests.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path

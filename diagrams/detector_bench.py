@@ -1,0 +1,199 @@
+"""The detector bench: the thesis's table 5.1 (max / stable distance and yaw, ms per frame).
+
+The robot's camera (standard mount: optical centre 1.0 m above the ground, looking along
++x) looks at a 0.10 m marker on a torso-like backing board at 1.1 m height. No dynamics:
+the marker is a free body whose pose is set in the context, then the camera port is
+evaluated. Each pose is rendered several times with a small seeded jitter of the pose
+(position, yaw, roll) and of the lighting (a photometric gain/offset and sensor noise applied
+to the rendered frame, since the renderer's lights are fixed at construction).
+
+Detection counts only when the detector reports the target (right id for ArUco) with a
+centre within a few pixels of the true projected centre.
+
+``follower bench-detectors [--quick] [--out DIR]`` writes ``results.json``, ``table.md``
+(thesis numbers beside ours) and ``detection_rate.png``.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from follower.sensors.camera import CameraParams
+from follower.world.marker import MarkerSpec
+
+# Standard robot camera mount (base frame B at the axle midpoint on the ground).
+CAMERA_POSITION_B_M = (0.12, 0.0, 1.0)
+MARKER_HEIGHT_M = 1.1
+
+THESIS_TABLE = {
+    "correlation": {"max_distance_m": 3.5, "stable_distance_m": 3.5, "max_yaw_deg": 60.0,
+                    "stable_yaw_deg": 60.0, "ms_per_frame": 15.0},
+    "aruco": {"max_distance_m": 5.4, "stable_distance_m": 3.8, "max_yaw_deg": 70.0,
+              "stable_yaw_deg": 55.0, "ms_per_frame": 15.0},
+}
+
+
+@dataclass(kw_only=True)
+class BenchParams:
+    """The bench's sweep.
+
+    Attributes:
+        distances_m: camera-to-marker distances of the distance sweep (marker facing) [m].
+        yaws_deg: marker yaws of the yaw sweep [deg] (about the vertical through its centre).
+        yaw_sweep_distance_m: distance of the yaw sweep [m].
+        frames_per_pose: frames per pose, each with its own jitter.
+        jitter_position_m: standard deviation of the marker position jitter [m].
+        jitter_angle_deg: standard deviation of the marker yaw/roll jitter [deg].
+        jitter_gain: standard deviation of the photometric gain (1 + N(0, s)).
+        jitter_offset: standard deviation of the photometric offset [grey levels].
+        noise_sigma: sensor noise standard deviation [grey levels].
+        stable_rate: detection rate that counts as stable (at a pose and all easier ones).
+        centre_tolerance_px: a detection counts if its centre is this close to the truth.
+        seed: seed of all jitter.
+    """
+
+    distances_m: list[float] = field(
+        default_factory=lambda: [round(0.5 + 0.25 * i, 2) for i in range(31)])
+    yaws_deg: list[float] = field(default_factory=lambda: [float(y) for y in range(0, 90, 5)])
+    yaw_sweep_distance_m: float = 1.5
+    frames_per_pose: int = 10
+    jitter_position_m: float = 0.01
+    jitter_angle_deg: float = 1.0
+    jitter_gain: float = 0.08
+    jitter_offset: float = 6.0
+    noise_sigma: float = 2.0
+    stable_rate: float = 0.95
+    centre_tolerance_px: float = 4.0
+    seed: int = 0
+
+
+def quick_params() -> BenchParams:
+    """A coarse sweep for CI (``--quick``)."""
+    return BenchParams(
+        distances_m=[0.5, 1.0, 2.0, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0, 7.0, 8.0],
+        yaws_deg=[0.0, 20.0, 40.0, 55.0, 60.0, 65.0, 70.0, 75.0, 80.0, 85.0],
+        frames_per_pose=4,
+    )
+
+
+def marker_pose_in_world(distance_m: float, yaw_rad: float = 0.0, lateral_m: float = 0.0,
+                         roll_rad: float = 0.0):
+    """``X_WM`` of a marker ``distance_m`` in front of the camera, facing it, then yawed.
+
+    World = robot base frame B. Facing the camera: z_M = -x_W, y_M = +z_W (as on a
+    person's back), x_M = y_M x z_M = -y_W. ``yaw_rad`` turns the marker about +z_W
+    through its centre, ``roll_rad`` about its own normal.
+    """
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    R_facing = RotationMatrix(np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
+    R = RotationMatrix.MakeZRotation(yaw_rad) @ R_facing @ RotationMatrix.MakeZRotation(roll_rad)
+    p = [CAMERA_POSITION_B_M[0] + distance_m, CAMERA_POSITION_B_M[1] + lateral_m,
+         MARKER_HEIGHT_M]
+    return RigidTransform(R, p)
+
+
+def camera_pose_in_world():
+    """``X_WC``: optical frame at the mount, z_C = +x_W, x_C = -y_W, y_C = -z_W."""
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    R = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
+    return RigidTransform(R, list(CAMERA_POSITION_B_M))
+
+
+class BenchDiagram:
+    """The built bench: diagram, context, and handles to set a pose and grab a frame."""
+
+    def __init__(self, diagram, plant, camera, body, distractor_body, mesh_dir):
+        self.diagram = diagram
+        self.plant = plant
+        self.camera = camera
+        self.body = body
+        self.distractor_body = distractor_body
+        self._mesh_dir = mesh_dir  # keeps a TemporaryDirectory alive
+        self.context = diagram.CreateDefaultContext()
+        self._plant_context = plant.GetMyContextFromRoot(self.context)
+        self._camera_context = camera.GetMyContextFromRoot(self.context)
+        self.set_distractor_pose(None)
+
+    def set_marker_pose(self, X_WM) -> None:
+        self.plant.SetFreeBodyPose(self._plant_context, self.body, X_WM)
+
+    def set_distractor_pose(self, X_WM) -> None:
+        """Puts the second (non-target) marker at X_WM, or far behind the camera if None."""
+        if self.distractor_body is None:
+            return
+        if X_WM is None:
+            X_WM = marker_pose_in_world(-50.0)
+        self.plant.SetFreeBodyPose(self._plant_context, self.distractor_body, X_WM)
+
+    def render_rgba(self) -> np.ndarray:
+        """Renders and returns a copy of the colour image (H, W, 4) uint8."""
+        image = self.camera.color_image_output_port().Eval(self._camera_context)
+        return np.array(image.data, copy=True)
+
+
+def build(*, camera: CameraParams | None = None, marker: MarkerSpec | None = None,
+          distractor: MarkerSpec | None = None, mesh_dir: str | Path | None = None):
+    """Builds the bench diagram; returns a :class:`BenchDiagram` (its ``.diagram`` is a Diagram).
+
+    Args:
+        camera: camera parameters (standard conditions by default).
+        marker: the target marker (DICT_4X4_50 id 0, 0.10 m by default).
+        distractor: an optional second marker on its own body (e.g. another id).
+        mesh_dir: where to write marker meshes (a temporary directory if None).
+    """
+    from pydrake.geometry import Box, GeometryInstance, MakePhongIllustrationProperties
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.multibody.tree import SpatialInertia
+    from pydrake.systems.framework import DiagramBuilder
+
+    from follower.sensors.camera import add_rgbd_camera
+    from follower.world.marker import add_marker_visual
+
+    camera = camera or CameraParams()
+    marker = marker or MarkerSpec()
+    keep = None
+    if mesh_dir is None:
+        keep = tempfile.TemporaryDirectory(prefix="follower_bench_")
+        mesh_dir = keep.name
+    mesh_dir = Path(mesh_dir)
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+
+    def add_board(name: str, spec: MarkerSpec, colour):
+        body = plant.AddRigidBody(name, SpatialInertia.SolidBoxWithMass(1.0, 0.3, 0.3, 0.02))
+        add_marker_visual(plant, body, RigidTransform(), spec, mesh_dir, f"{name}_marker")
+        # Backing board (a torso's back) 1 mm behind the printed face.
+        board = GeometryInstance(RigidTransform([0.0, 0.0, -0.011]), Box(0.4, 0.5, 0.02),
+                                 f"{name}_board")
+        props = MakePhongIllustrationProperties(np.asarray(colour, float))
+        board.set_illustration_properties(props)
+        from pydrake.geometry import PerceptionProperties
+
+        perception = PerceptionProperties()
+        perception.AddProperty("phong", "diffuse", props.GetProperty("phong", "diffuse"))
+        board.set_perception_properties(perception)
+        plant.RegisterVisualGeometry(body, board)
+        return body
+
+    body = add_board("target", marker, [0.25, 0.3, 0.45, 1.0])
+    distractor_body = None
+    if distractor is not None:
+        distractor_body = add_board("distractor", distractor, [0.45, 0.3, 0.25, 1.0])
+    plant.RegisterVisualGeometry(plant.world_body(), RigidTransform([0.0, 0.0, -0.05]),
+                                 Box(60.0, 60.0, 0.1), "ground",
+                                 np.array([0.55, 0.55, 0.5, 1.0]))
+    plant.Finalize()
+    sensor = add_rgbd_camera(builder, scene_graph, scene_graph.world_frame_id(),
+                             camera_pose_in_world(), camera, "camera")
+    builder.ExportOutput(sensor.color_image_output_port(), "color_image")
+    diagram = builder.Build()
+    diagram.set_name("detector_bench")
+    return BenchDiagram(diagram, plant, sensor, body, distractor_body, keep or mesh_dir)

@@ -1,0 +1,168 @@
+"""ArUco / AprilTag detector over ``cv2.aruco.ArucoDetector`` (SPEC §3.2.2), numpy/OpenCV only.
+
+Two stages:
+
+1. ``cv2.aruco.ArucoDetector`` on the full frame, with tuned parameters (sub-pixel corner
+   refinement, a lower minimum perimeter).
+2. Small markers (a 0.10 m marker is 9 px wide at 5 m: 1.5 px per cell) defeat OpenCV's
+   own candidate stage and bit sampling. If the target was not found, the candidates of
+   :func:`follower.perception.preprocess.find_quads` below ``small_below_px`` get corners
+   refined on an upsampled patch, are warped onto the code's cell grid (bilinear), each
+   cell voted black/white against the Otsu level of the cell means, the border checked,
+   and the bits matched against the same dictionary (``Dictionary.identify``, all four
+   rotations, up to the dictionary's correction bits).
+
+Corners come out in the order of :mod:`follower.perception.detection` (OpenCV's).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from follower.perception.detection import Detection, DetectionResult
+from follower.perception.preprocess import PreprocessParams, find_quads, side_lengths, to_gray
+from follower.world.marker import aruco_dictionary
+
+
+def _default_small_preprocess() -> PreprocessParams:
+    return PreprocessParams(block_px=11, offset=4.0, min_side_px=4.0, upsample_below_px=40.0)
+
+
+@dataclass(kw_only=True)
+class ArucoParams:
+    """ArUco detector parameters.
+
+    Attributes:
+        dictionary: OpenCV dictionary name (``DICT_4X4_50``, ``DICT_APRILTAG_36h11``...).
+        target_ids: ids that count as the target; empty = every id of the dictionary.
+        opencv_defaults: use ``cv2.aruco.DetectorParameters()`` unchanged (the thesis's
+            set-up) instead of the tuned values below.
+        min_perimeter_rate: minimum marker perimeter as a fraction of the image size.
+        corner_refinement: ``"subpix"``, ``"contour"``, ``"apriltag"`` or ``"none"``.
+        small_markers: run the second stage for small markers.
+        small_below_px: candidates whose shortest side is below this go to stage 2 [px].
+        cell_px: pixels per cell of the warped grid in stage 2.
+        min_cell_contrast: minimum grey-level difference of the brightest and darkest cell.
+        max_border_errors_rate: fraction of border cells allowed to read white.
+        error_correction_rate: fraction of the dictionary's correction bits used.
+        small: candidate-stage parameters of stage 2.
+    """
+
+    dictionary: str = "DICT_4X4_50"
+    target_ids: list[int] = field(default_factory=list)
+    opencv_defaults: bool = False
+    min_perimeter_rate: float = 0.015
+    corner_refinement: str = "subpix"
+    small_markers: bool = True
+    small_below_px: float = 24.0
+    cell_px: int = 5
+    min_cell_contrast: float = 40.0
+    max_border_errors_rate: float = 0.2
+    error_correction_rate: float = 0.6
+    small: PreprocessParams = field(default_factory=_default_small_preprocess)
+
+    def validate(self) -> None:
+        aruco_dictionary(self.dictionary)  # raises naming the field
+        if self.corner_refinement not in ("subpix", "contour", "apriltag", "none"):
+            raise ValueError("ArucoParams.corner_refinement must be subpix, contour, apriltag "
+                             f"or none, got {self.corner_refinement!r}")
+        if not 0.0 < self.min_perimeter_rate < 4.0:
+            raise ValueError("ArucoParams.min_perimeter_rate must be in (0, 4)")
+        if int(self.cell_px) != self.cell_px or self.cell_px < 3:
+            raise ValueError(f"ArucoParams.cell_px must be an integer >= 3, got {self.cell_px}")
+        if not 0.0 <= self.error_correction_rate <= 1.0:
+            raise ValueError("ArucoParams.error_correction_rate must be in [0, 1]")
+        self.small.validate()
+
+
+_REFINE = {"subpix": cv2.aruco.CORNER_REFINE_SUBPIX, "contour": cv2.aruco.CORNER_REFINE_CONTOUR,
+           "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG, "none": cv2.aruco.CORNER_REFINE_NONE}
+
+
+class ArucoMarkerDetector:
+    """Finds dictionary markers in a frame: ``detect(image) -> DetectionResult``."""
+
+    def __init__(self, params: ArucoParams | None = None):
+        self.params = params or ArucoParams()
+        self.params.validate()
+        self.dictionary = aruco_dictionary(self.params.dictionary)
+        self.cells = int(self.dictionary.markerSize) + 2
+        opencv = cv2.aruco.DetectorParameters()
+        if not self.params.opencv_defaults:
+            opencv.minMarkerPerimeterRate = float(self.params.min_perimeter_rate)
+            opencv.cornerRefinementMethod = _REFINE[self.params.corner_refinement]
+            opencv.cornerRefinementWinSize = 3
+            opencv.relativeCornerRefinmentWinSize = 0.3
+            opencv.minCornerDistanceRate = 0.03
+            opencv.minDistanceToBorder = 1
+            opencv.errorCorrectionRate = float(self.params.error_correction_rate)
+        self.detector = cv2.aruco.ArucoDetector(self.dictionary, opencv)
+
+    def _is_target(self, marker_id: int) -> bool:
+        return not self.params.target_ids or marker_id in self.params.target_ids
+
+    def decode_quad(self, gray: np.ndarray, quad: np.ndarray) -> Detection | None:
+        """Reads the code inside a clockwise quad; a Detection with reordered corners or None."""
+        p = self.params
+        n, k = self.cells, int(p.cell_px)
+        size = n * k
+        dst = np.array([[-0.5, -0.5], [size - 0.5, -0.5], [size - 0.5, size - 0.5],
+                        [-0.5, size - 0.5]], np.float32)
+        H = cv2.getPerspectiveTransform(np.asarray(quad, np.float32), dst)
+        warped = cv2.warpPerspective(gray, H, (size, size), flags=cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+        inner = warped.reshape(n, k, n, k)[:, 1:k - 1, :, 1:k - 1]
+        cells = inner.mean(axis=(1, 3))
+        lo, hi = float(cells.min()), float(cells.max())
+        if hi - lo < p.min_cell_contrast:
+            return None
+        level, _ = cv2.threshold(cells.astype(np.uint8), 0, 255,
+                                 cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+        bits = (cells > level).astype(np.uint8)
+        border = np.concatenate([bits[0], bits[-1], bits[1:-1, 0], bits[1:-1, -1]])
+        if border.sum() > p.max_border_errors_rate * border.size:
+            return None
+        found, marker_id, rotation = self.dictionary.identify(bits[1:-1, 1:-1],
+                                                              p.error_correction_rate)
+        if not found:
+            return None
+        corners = np.roll(np.asarray(quad, float), int(rotation), axis=0)
+        return Detection(corners=corners, marker_id=int(marker_id), score=1.0)
+
+    def detect(self, image: np.ndarray) -> DetectionResult:
+        """All markers of the dictionary in ``image`` (grey, BGR or RGBA), with run time."""
+        start = time.perf_counter()
+        gray = to_gray(image)
+        corners, ids, rejected = self.detector.detectMarkers(gray)
+        detections = []
+        if ids is not None:
+            for quad, marker_id in zip(corners, np.asarray(ids).ravel(), strict=True):
+                detections.append(Detection(corners=np.asarray(quad, float).reshape(4, 2),
+                                            marker_id=int(marker_id), score=1.0))
+        candidates = len(detections) + (0 if rejected is None else len(rejected))
+        if self.params.small_markers and not any(self._is_target(d.marker_id)
+                                                 for d in detections):
+            known = [d.centre() for d in detections]
+            for quad in find_quads(gray, self.params.small):
+                if np.min(side_lengths(quad)) >= self.params.small_below_px:
+                    continue
+                centre = quad.mean(axis=0)
+                if any(np.linalg.norm(centre - c) < 3.0 for c in known):
+                    continue
+                candidates += 1
+                found = self.decode_quad(gray, quad)
+                if found is not None:
+                    detections.append(found)
+                    known.append(found.centre())
+        return DetectionResult(detections=detections, time_s=time.perf_counter() - start,
+                               candidates=candidates)
+
+    def detect_targets(self, image: np.ndarray) -> DetectionResult:
+        """Like :meth:`detect`, keeping only ``target_ids``."""
+        result = self.detect(image)
+        result.detections = [d for d in result.detections if self._is_target(d.marker_id)]
+        return result

@@ -1,0 +1,147 @@
+"""Correlation (template) detector (SPEC §3.2.1, thesis eqs. 3.1-3.4), numpy/OpenCV only.
+
+For each candidate quad of :func:`follower.perception.preprocess.find_quads`, the
+perspective transform onto the template's square is computed, the frame warped (bilinear)
+to the template's size, and the Pearson correlation with the template evaluated for the 4
+rotations:
+
+    mean  m = (1/N) sum a_i                                  (3.1)
+    std   s = sqrt((1/N) sum (a_i - m)^2)                    (3.2)
+    cov   c = (1/N) sum (a_i - m_a)(b_i - m_b)               (3.3)
+    r     = c / (s_a s_b)                                    (3.4)
+
+The best rotation is kept if ``r >= threshold``. Works for any square template, also a
+picture that is not a bit grid. For small candidates the template is first reduced to the
+candidate's size and enlarged again, so that it carries the same blur as the warped patch.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from follower.perception.detection import Detection, DetectionResult
+from follower.perception.preprocess import PreprocessParams, find_quads, side_lengths, to_gray
+
+
+@dataclass(kw_only=True)
+class CorrelationParams:
+    """Correlation detector parameters.
+
+    Attributes:
+        threshold: minimum Pearson correlation to accept a candidate.
+        template_px: side of the square the template and candidates are compared at [px].
+        match_resolution: blur the template to each candidate's resolution.
+        max_detections: keep at most this many (best first); 0 = all.
+        preprocess: candidate-stage parameters.
+    """
+
+    threshold: float = 0.8
+    template_px: int = 24
+    match_resolution: bool = True
+    max_detections: int = 0
+    preprocess: PreprocessParams = field(default_factory=PreprocessParams)
+
+    def validate(self) -> None:
+        if not -1.0 <= self.threshold <= 1.0:
+            raise ValueError(f"CorrelationParams.threshold must be in [-1, 1], "
+                             f"got {self.threshold}")
+        if int(self.template_px) != self.template_px or self.template_px < 4:
+            raise ValueError("CorrelationParams.template_px must be an integer >= 4, "
+                             f"got {self.template_px}")
+        self.preprocess.validate()
+
+
+def pearson(a: np.ndarray, b: np.ndarray) -> float:
+    """Pearson correlation of two equal-size images (eqs. 3.1-3.4); 0 if one is constant."""
+    a = np.asarray(a, dtype=np.float64).ravel()
+    b = np.asarray(b, dtype=np.float64).ravel()
+    if a.shape != b.shape:
+        raise ValueError(f"pearson: shapes differ {a.shape} vs {b.shape}")
+    ma, mb = a.mean(), b.mean()                       # (3.1)
+    sa = np.sqrt(np.mean((a - ma) ** 2))              # (3.2)
+    sb = np.sqrt(np.mean((b - mb) ** 2))
+    if sa <= 1e-12 or sb <= 1e-12:
+        return 0.0
+    cov = np.mean((a - ma) * (b - mb))                # (3.3)
+    return float(cov / (sa * sb))                     # (3.4)
+
+
+def warp_quad(gray: np.ndarray, quad: np.ndarray, size: int) -> np.ndarray:
+    """The quad's inside warped onto a ``size`` x ``size`` square (corner 0 -> top-left).
+
+    Corners map to the outer pixel edges (-0.5 and size - 0.5), bilinear sampling.
+    """
+    dst = np.array([[-0.5, -0.5], [size - 0.5, -0.5], [size - 0.5, size - 0.5],
+                    [-0.5, size - 0.5]], np.float32)
+    H = cv2.getPerspectiveTransform(np.asarray(quad, np.float32), dst)
+    return cv2.warpPerspective(gray, H, (size, size), flags=cv2.INTER_LINEAR,
+                               borderMode=cv2.BORDER_REPLICATE)
+
+
+class CorrelationDetector:
+    """Finds a square template in a frame: ``detect(image) -> DetectionResult``.
+
+    Args:
+        template: the square template (the black square / picture without quiet zone),
+            grey or BGR uint8.
+        params: :class:`CorrelationParams`.
+    """
+
+    def __init__(self, template: np.ndarray, params: CorrelationParams | None = None):
+        self.params = params or CorrelationParams()
+        self.params.validate()
+        template = to_gray(np.asarray(template))
+        if template.shape[0] != template.shape[1]:
+            raise ValueError(f"template must be square, got {template.shape[1]}x"
+                             f"{template.shape[0]}")
+        size = int(self.params.template_px)
+        interp = cv2.INTER_AREA if template.shape[0] > size else cv2.INTER_LINEAR
+        self.template = cv2.resize(template, (size, size), interpolation=interp)
+        if float(self.template.std()) < 1e-6:
+            raise ValueError("template has no contrast (constant image)")
+        self._blurred: dict[int, np.ndarray] = {}
+
+    def template_at(self, side_px: float) -> np.ndarray:
+        """The template as it looks at a candidate ``side_px`` wide (reduced and enlarged)."""
+        size = int(self.params.template_px)
+        side = int(round(side_px))
+        if not self.params.match_resolution or side >= size:
+            return self.template
+        side = max(side, 3)
+        if side not in self._blurred:
+            small = cv2.resize(self.template, (side, side), interpolation=cv2.INTER_AREA)
+            self._blurred[side] = cv2.resize(small, (size, size),
+                                             interpolation=cv2.INTER_LINEAR)
+        return self._blurred[side]
+
+    def score_patch(self, patch: np.ndarray, template: np.ndarray | None = None):
+        """``(best_score, rotation k)``: Pearson of ``rot90(patch, k)`` with the template."""
+        template = self.template if template is None else template
+        scores = [pearson(np.rot90(patch, k), template) for k in range(4)]
+        k = int(np.argmax(scores))
+        return scores[k], k
+
+    def detect(self, image: np.ndarray) -> DetectionResult:
+        """Template matches in ``image`` (grey, BGR or RGBA), best first, with run time."""
+        start = time.perf_counter()
+        gray = to_gray(image)
+        quads = find_quads(gray, self.params.preprocess)
+        size = int(self.params.template_px)
+        detections = []
+        for quad in quads:
+            patch = warp_quad(gray, quad, size)
+            template = self.template_at(float(np.min(side_lengths(quad))))
+            score, k = self.score_patch(patch, template)
+            if score >= self.params.threshold:
+                # rot90(patch, k)'s top-left is the patch's corner k.
+                corners = np.roll(np.asarray(quad, float), -k, axis=0)
+                detections.append(Detection(corners=corners, marker_id=-1, score=score))
+        detections.sort(key=lambda d: -d.score)
+        if self.params.max_detections > 0:
+            detections = detections[: self.params.max_detections]
+        return DetectionResult(detections=detections, time_s=time.perf_counter() - start,
+                               candidates=len(quads))
