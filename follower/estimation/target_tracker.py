@@ -6,6 +6,13 @@ filter predicts only; the track is declared lost when its position uncertainty p
 or it has coasted too long, and is then re-acquired from the next measurement anywhere
 (rule 2: the robot finds the target again once it comes back into view).
 
+The gate, for a measurement ``z`` (in ``W``) with covariance ``R`` and innovation
+``y = z - H x``: accept if ``|y| <= gate_min_radius_m`` (a manoeuvring target lags the
+constant-velocity prediction) or if ``y^T (cap(H P H^T) + R)^-1 y <= gate_mahalanobis_sq``,
+where ``cap`` clips the track's position variance at ``gate_max_track_sigma_m^2`` so the gate
+of a coasting track stops growing (it is "near the prediction"); the filter's own ``P`` is not
+capped.
+
 Status machine (:class:`TrackStatus`, numeric values are part of the output contract)::
 
     WAITING  --first usable measurement-------------------------------> TRACKING
@@ -81,19 +88,28 @@ class TrackerParams:
     """Update period [s] (the camera rate)."""
     camera_offset_m: list[float] = field(default_factory=lambda: [0.12, 0.0])
     """(x, y) of the camera's optical centre in B [m]."""
-    range_sigma_m: float = 0.02
+    range_sigma_m: float = 0.01
     """Range noise floor [m] (1 sigma)."""
     range_sigma_coeff_per_m: float = 0.011
     """Quadratic range-noise coefficient [1/m]: adds ``coeff * range^2`` to the range sigma."""
-    bearing_sigma_rad: float = 0.01
+    bearing_sigma_rad: float = 0.005
     """Bearing noise [rad] (1 sigma); becomes ``range * sigma`` across the line of sight."""
-    acceleration_sigma_mps2: float = 1.0
+    acceleration_sigma_mps2: float = 0.7
     """Target acceleration noise [m/s^2] (1 sigma, discrete white-noise acceleration)."""
     initial_velocity_sigma_mps: float = 1.0
     """Velocity uncertainty [m/s] (1 sigma) of a newly (re-)initialised track."""
     gate_mahalanobis_sq: float = 13.8
     """Gate on the squared Mahalanobis distance of the innovation (chi-square, 2 dof:
     13.8 = 99.9 %, 9.21 = 99 %)."""
+    gate_min_radius_m: float = 0.5
+    """A measurement this close [m] to the prediction is always accepted (a manoeuvring
+    target lags a constant-velocity model; the Mahalanobis test alone would reject it when
+    the measurement noise is small)."""
+    gate_max_track_sigma_m: float = 0.3
+    """For the gate only, the track's own position uncertainty (``H P H^T``) is capped at this
+    standard deviation [m]: a coasting track's gate stops growing, so it cannot jump to
+    another marker 1-2 m away; the covariance itself still grows until the track is lost,
+    and a lost track is re-acquired anywhere."""
     lost_position_sigma_m: float = 1.0
     """The track is lost when the largest position standard deviation exceeds this [m]."""
     max_coast_time_s: float = 3.0
@@ -112,11 +128,12 @@ class TrackerParams:
             "bearing_sigma_rad",
             "initial_velocity_sigma_mps",
             "gate_mahalanobis_sq",
+            "gate_max_track_sigma_m",
             "lost_position_sigma_m",
             "max_coast_time_s",
             "reference_distance_m",
         )
-        non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2")
+        non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2", "gate_min_radius_m")
         for name in positive + non_negative:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
@@ -318,9 +335,8 @@ class TrackManager:
             if z is not None:
                 t_meas, xy, R = z
                 self._predict_to(s, t_meas)
-                y, S = kalman.innovation(s.mean, s.covariance, xy, R)
-                d2 = kalman.mahalanobis_squared(y, S)
-                if d2 <= p.gate_mahalanobis_sq:
+                y, d2 = self.gate_distance(s, xy, R)
+                if self.in_gate(y, d2):
                     s.mean, s.covariance = kalman.update(s.mean, s.covariance, xy, R)
                     s.last_seen_s = t_meas
                     accepted = True
@@ -347,6 +363,26 @@ class TrackManager:
             s.pose = pose_now.copy()
             s.pose_time_s = time_s
         return s, report
+
+    def gate_distance(
+        self, state: TrackState, z: np.ndarray, R: np.ndarray
+    ) -> tuple[np.ndarray, float]:
+        """Innovation ``y = z - H x`` and its squared Mahalanobis distance for the gate.
+
+        ``d^2 = y^T (cap(H P H^T) + R)^-1 y`` where ``cap`` clips the eigenvalues of the
+        track's position covariance at ``gate_max_track_sigma_m^2``.
+        """
+        y = np.asarray(z, dtype=float) - state.mean[:2]
+        w, V = np.linalg.eigh(state.covariance[:2, :2])
+        P_capped = (V * np.minimum(w, self.params.gate_max_track_sigma_m**2)) @ V.T
+        return y, kalman.mahalanobis_squared(y, P_capped + R)
+
+    def in_gate(self, innovation: np.ndarray, mahalanobis_sq: float) -> bool:
+        """The gate: ``|y| <= gate_min_radius_m or d^2 <= gate_mahalanobis_sq``."""
+        p = self.params
+        if float(np.hypot(innovation[0], innovation[1])) <= p.gate_min_radius_m:
+            return True
+        return mahalanobis_sq <= p.gate_mahalanobis_sq
 
     def _predict_to(self, s: TrackState, time_s: float) -> None:
         dt = time_s - s.filter_time_s

@@ -1,0 +1,75 @@
+"""Differential-drive kinematics and command limiting (pure maths, no pydrake).
+
+Wheel speeds from body velocity (and back), for wheel radius ``r_k`` and half track ``r_r``
+(SPEC eq. 5.1's symbols)::
+
+    omega_L = (v - omega * r_r) / r_k        v     = r_k (omega_R + omega_L) / 2
+    omega_R = (v + omega * r_r) / r_k        omega = r_k (omega_R - omega_L) / (2 r_r)
+
+Commands are saturated (|v| <= v_max, |omega| <= omega_max) and rate limited
+(|dv/dt| <= a_max, |domega/dt| <= alpha_max): step changes in command make real wheels slip.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(kw_only=True)
+class DiffDriveParams:
+    """Limits and geometry of :class:`DiffDriveCommand`.
+
+    Attributes:
+        wheel_radius_m: r_k.
+        half_track_m: r_r, half the distance between the wheels.
+        max_speed_mps: top forward (and backward) speed; thesis: 2.5 m/s.
+        max_omega_radps: top angular speed.
+        max_accel_mps2: forward acceleration limit.
+        max_angular_accel_radps2: angular acceleration limit.
+        period_s: update period of the rate limiter (the plant step).
+    """
+
+    wheel_radius_m: float = 0.10
+    half_track_m: float = 0.20
+    max_speed_mps: float = 2.5
+    max_omega_radps: float = 3.0
+    max_accel_mps2: float = 1.5
+    max_angular_accel_radps2: float = 6.0
+    period_s: float = 0.01
+
+    def validate(self) -> None:
+        for name in ("wheel_radius_m", "half_track_m", "max_speed_mps", "max_omega_radps",
+                     "max_accel_mps2", "max_angular_accel_radps2", "period_s"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"DiffDriveParams.{name} must be > 0, got {value}")
+
+
+def wheel_speeds(v_mps: float, omega_radps: float, wheel_radius_m: float,
+                 half_track_m: float) -> tuple[float, float]:
+    """(omega_L, omega_R) [rad/s] of the wheels for body velocity (v, omega)."""
+    left = (v_mps - omega_radps * half_track_m) / wheel_radius_m
+    right = (v_mps + omega_radps * half_track_m) / wheel_radius_m
+    return left, right
+
+
+def body_velocity(omega_left_radps: float, omega_right_radps: float, wheel_radius_m: float,
+                  half_track_m: float) -> tuple[float, float]:
+    """(v, omega) of the body for wheel speeds (omega_L, omega_R): inverse of wheel_speeds."""
+    v = wheel_radius_m * (omega_right_radps + omega_left_radps) / 2.0
+    omega = wheel_radius_m * (omega_right_radps - omega_left_radps) / (2.0 * half_track_m)
+    return v, omega
+
+
+def limit_command(command, previous, params: DiffDriveParams) -> np.ndarray:
+    """The next (v, omega): ``command`` saturated, then rate limited from ``previous``.
+
+    Non-finite commands are treated as a stop (0, 0): a NaN must never reach the plant.
+    """
+    target = np.asarray(command, dtype=float).copy()
+    target[~np.isfinite(target)] = 0.0
+    target[0] = np.clip(target[0], -params.max_speed_mps, params.max_speed_mps)
+    target[1] = np.clip(target[1], -params.max_omega_radps, params.max_omega_radps)
+    step = np.array([params.max_accel_mps2, params.max_angular_accel_radps2]) * params.period_s
+    previous = np.asarray(previous, dtype=float)
+    return previous + np.clip(target - previous, -step, step)

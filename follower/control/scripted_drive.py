@@ -1,0 +1,31 @@
+"""A scripted (v, omega) profile: piecewise-constant segments, then stop (pure maths)."""
+
+import numpy as np
+
+
+def drive_knots(segments) -> tuple[np.ndarray, np.ndarray]:
+    """Break times (K,) and values (2, K) of a zero-order-hold (v, omega) profile.
+
+    Args:
+        segments: objects with ``duration_s``, ``v_mps`` and ``omega_radps`` (e.g.
+            :class:`follower.scene.DriveSegment`), driven one after the other from t = 0.
+
+    Returns:
+        (t, u) for ``PiecewisePolynomial.ZeroOrderHold``: value ``u[:, k]`` holds on
+        [t[k], t[k+1]); the last knot is (0, 0): the robot stops when the script ends.
+    """
+    times, values = [0.0], []
+    for seg in segments:
+        values.append((seg.v_mps, seg.omega_radps))
+        times.append(times[-1] + seg.duration_s)
+    values.append((0.0, 0.0))
+    if len(times) == 1:  # no script: stand still; ZOH needs two knots
+        times.append(1.0)
+        values.append((0.0, 0.0))
+    return np.asarray(times), np.asarray(values, dtype=float).T
+
+
+def command_at(t_knots: np.ndarray, u_knots: np.ndarray, time_s: float) -> np.ndarray:
+    """The (v, omega) of the profile at ``time_s``."""
+    k = int(np.searchsorted(t_knots, time_s, side="right")) - 1
+    return u_knots[:, min(max(k, 0), u_knots.shape[1] - 1)]

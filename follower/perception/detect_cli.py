@@ -1,0 +1,105 @@
+"""``follower detect IMAGE... (--aruco DICT [--id N] | --template FILE) [--annotate DIR]``.
+
+Runs a detector on image files and prints JSON: one entry per detection with the file,
+id (ArUco) or score (template), and the corners ``[[x, y]] x 4`` in the documented order
+(top-left, top-right, bottom-right, bottom-left of the printed marker).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from follower.errors import UserError
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("images", nargs="+", help="image files (PNG, JPEG, ...)")
+    group = parser.add_mutually_exclusive_group(required=True)
+    group.add_argument("--aruco", metavar="DICT", help="ArUco/AprilTag dictionary, "
+                       "e.g. DICT_4X4_50 or DICT_APRILTAG_36h11")
+    group.add_argument("--template", metavar="FILE", help="square template picture")
+    parser.add_argument("--id", type=int, default=None, help="only this ArUco id")
+    parser.add_argument("--threshold", type=float, default=None,
+                        help="correlation threshold (template only)")
+    parser.add_argument("--annotate", metavar="DIR", default=None,
+                        help="write each image with the detections drawn into DIR")
+
+
+def _detector(args):
+    from follower.perception.aruco import ArucoMarkerDetector, ArucoParams
+    from follower.perception.correlation import CorrelationDetector, CorrelationParams
+    from follower.world.marker import load_template
+
+    if args.aruco:
+        try:
+            params = ArucoParams(dictionary=args.aruco,
+                                 target_ids=[] if args.id is None else [args.id])
+            return ArucoMarkerDetector(params)
+        except ValueError as error:
+            raise UserError(f"--aruco: {error}") from None
+    if args.id is not None:
+        raise UserError("--id: only valid with --aruco")
+    try:
+        template = load_template(args.template, field="--template")
+    except (FileNotFoundError, ValueError) as error:
+        raise UserError(str(error)) from None
+    params = CorrelationParams()
+    if args.threshold is not None:
+        params.threshold = float(args.threshold)
+    try:
+        return CorrelationDetector(template, params)
+    except ValueError as error:
+        raise UserError(f"--template: {args.template}: {error}") from None
+
+
+def annotate(image: np.ndarray, detections) -> np.ndarray:
+    """A copy of ``image`` (BGR) with each detection's outline, corner 0 and label drawn."""
+    out = image.copy() if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+    for d in detections:
+        pts = np.round(d.corners).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(out, [pts], True, (0, 255, 0), 2)
+        cv2.circle(out, tuple(int(v) for v in pts[0, 0]), 4, (0, 0, 255), -1)
+        label = f"id {d.marker_id}" if d.marker_id >= 0 else f"r {d.score:.2f}"
+        cv2.putText(out, label, tuple(int(v) for v in pts[0, 0] + [0, -6]),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 0, 0), 1)
+    return out
+
+
+def run(args) -> int:
+    detector = _detector(args)
+    images = []
+    for name in args.images:
+        path = Path(name)
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
+        if image is None:
+            raise UserError(f"{name}: not a readable image")
+        images.append((path, image))
+    annotate_dir = Path(args.annotate) if args.annotate else None
+    if annotate_dir is not None:
+        try:
+            annotate_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise UserError(f"--annotate: {annotate_dir}: {error.strerror}") from None
+    entries = []
+    for path, image in images:
+        result = detector.detect(image)
+        detections = result.detections
+        if args.aruco and args.id is not None:
+            detections = [d for d in detections if d.marker_id == args.id]
+        for d in detections:
+            entry = {"file": str(path)}
+            if args.aruco:
+                entry["id"] = int(d.marker_id)
+            else:
+                entry["score"] = round(float(d.score), 6)
+            entry["corners"] = [[round(float(x), 3), round(float(y), 3)] for x, y in d.corners]
+            entries.append(entry)
+        if annotate_dir is not None:
+            cv2.imwrite(str(annotate_dir / (path.stem + "_detections.png")),
+                        annotate(image, detections))
+    print(json.dumps(entries, indent=1))
+    return 0
