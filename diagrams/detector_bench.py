@@ -16,13 +16,17 @@ centre within a few pixels of the true projected centre.
 
 from __future__ import annotations
 
+import argparse
+import json
+import math
 import tempfile
-from dataclasses import dataclass, field
+import time
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from follower.sensors.camera import CameraParams
+from follower.sensors.camera import CameraParams, intrinsics
 from follower.world.marker import MarkerSpec
 
 # Standard robot camera mount (base frame B at the axle midpoint on the ground).
@@ -197,3 +201,206 @@ def build(*, camera: CameraParams | None = None, marker: MarkerSpec | None = Non
     diagram = builder.Build()
     diagram.set_name("detector_bench")
     return BenchDiagram(diagram, plant, sensor, body, distractor_body, keep or mesh_dir)
+
+
+def _jitter_frame(rgba: np.ndarray, rng: np.random.Generator, params: BenchParams):
+    """Photometric jitter: gain, offset and Gaussian sensor noise on the RGB channels."""
+    gain = 1.0 + params.jitter_gain * rng.standard_normal()
+    offset = params.jitter_offset * rng.standard_normal()
+    rgb = rgba[:, :, :3].astype(np.float32) * gain + offset
+    rgb += params.noise_sigma * rng.standard_normal(rgb.shape).astype(np.float32)
+    out = rgba.copy()
+    out[:, :, :3] = np.clip(np.round(rgb), 0, 255).astype(np.uint8)
+    return out
+
+
+def _project_centre(X_WM, camera: CameraParams) -> np.ndarray:
+    X_CM = camera_pose_in_world().inverse() @ X_WM
+    p = X_CM.translation()
+    fx, fy, cx, cy = intrinsics(camera)
+    return np.array([cx + fx * p[0] / p[2], cy + fy * p[1] / p[2]])
+
+
+def make_detectors(marker: MarkerSpec):
+    """The two detectors of the bench, tuned, for ``marker``."""
+    from follower.perception.aruco import ArucoMarkerDetector, ArucoParams
+    from follower.perception.correlation import CorrelationDetector
+    from follower.world.marker import marker_core_image
+
+    return {
+        "correlation": CorrelationDetector(marker_core_image(marker)),
+        "aruco": ArucoMarkerDetector(ArucoParams(dictionary=marker.aruco_dictionary,
+                                                 target_ids=[marker.aruco_id])),
+    }
+
+
+def _found(result, name: str, marker: MarkerSpec, truth_px, tolerance_px: float) -> bool:
+    for d in result.detections:
+        if name == "aruco" and d.marker_id != marker.aruco_id:
+            continue
+        if np.linalg.norm(d.centre() - truth_px) <= tolerance_px:
+            return True
+    return False
+
+
+def stable_limit(values, rates, stable_rate: float) -> float:
+    """Largest value such that the rate is >= stable_rate there and at every smaller value."""
+    best = float("nan")
+    for value, rate in sorted(zip(values, rates, strict=True)):
+        if rate < stable_rate:
+            break
+        best = float(value)
+    return best
+
+
+def max_limit(values, rates) -> float:
+    """Largest value with any detection (nan if none)."""
+    hits = [float(v) for v, r in zip(values, rates, strict=True) if r > 0.0]
+    return max(hits) if hits else float("nan")
+
+
+def sweep(bench: BenchDiagram, params: BenchParams, marker: MarkerSpec,
+          camera: CameraParams, detectors=None) -> dict:
+    """Runs both sweeps; returns per-detector rates, limits and timings."""
+    detectors = detectors or make_detectors(marker)
+    rng = np.random.default_rng(params.seed)
+    rates = {name: {"distance": [], "yaw": []} for name in detectors}
+    times = {name: [] for name in detectors}
+    render_times = []
+    poses = [("distance", d, 0.0) for d in params.distances_m]
+    poses += [("yaw", params.yaw_sweep_distance_m, y) for y in params.yaws_deg]
+    counts = {}
+    for kind, distance, yaw_deg in poses:
+        hits = dict.fromkeys(detectors, 0)
+        for _ in range(params.frames_per_pose):
+            j = params.jitter_position_m * rng.standard_normal(3)
+            a = np.radians(params.jitter_angle_deg) * rng.standard_normal(2)
+            X_WM = marker_pose_in_world(distance + j[0], np.radians(yaw_deg) + a[0],
+                                        j[1], a[1])
+            X_WM.set_translation(X_WM.translation() + [0.0, 0.0, j[2]])
+            bench.set_marker_pose(X_WM)
+            start = time.perf_counter()
+            rgba = bench.render_rgba()
+            render_times.append(time.perf_counter() - start)
+            frame = _jitter_frame(rgba, rng, params)
+            truth = _project_centre(X_WM, camera)
+            for name, detector in detectors.items():
+                result = detector.detect(frame)
+                times[name].append(result.time_s)
+                hits[name] += _found(result, name, marker, truth, params.centre_tolerance_px)
+        for name in detectors:
+            rates[name][kind].append(hits[name] / params.frames_per_pose)
+        counts[(kind, distance, yaw_deg)] = hits
+    results = {}
+    for name in detectors:
+        d_rates, y_rates = rates[name]["distance"], rates[name]["yaw"]
+        results[name] = {
+            "max_distance_m": max_limit(params.distances_m, d_rates),
+            "stable_distance_m": stable_limit(params.distances_m, d_rates, params.stable_rate),
+            "max_yaw_deg": max_limit(params.yaws_deg, y_rates),
+            "stable_yaw_deg": stable_limit(params.yaws_deg, y_rates, params.stable_rate),
+            "ms_per_frame": 1e3 * float(np.median(times[name])),
+            "ms_per_frame_mean": 1e3 * float(np.mean(times[name])),
+            "distance_rates": d_rates,
+            "yaw_rates": y_rates,
+        }
+    return {"detectors": results, "render_ms_per_frame": 1e3 * float(np.median(render_times)),
+            "distances_m": list(params.distances_m), "yaws_deg": list(params.yaws_deg)}
+
+
+def _fmt(value, unit_digits=1):
+    return "-" if value is None or not np.isfinite(value) else f"{value:.{unit_digits}f}"
+
+
+def table_markdown(results: dict) -> str:
+    """Thesis table 5.1 layout, thesis numbers beside ours."""
+    rows = [("max distance [m]", "max_distance_m", 2), ("stable distance [m]",
+             "stable_distance_m", 2), ("max marker yaw [deg]", "max_yaw_deg", 0),
+            ("stable yaw [deg]", "stable_yaw_deg", 0), ("time per frame [ms]",
+                                                        "ms_per_frame", 2)]
+    ours = results["detectors"]
+    lines = ["| | correlation (thesis) | correlation (ours) | ArUco (thesis) | ArUco (ours) |",
+             "|---|---|---|---|---|"]
+    for label, key, digits in rows:
+        lines.append(f"| {label} | {_fmt(THESIS_TABLE['correlation'][key], digits)} | "
+                     f"{_fmt(ours['correlation'][key], digits)} | "
+                     f"{_fmt(THESIS_TABLE['aruco'][key], digits)} | "
+                     f"{_fmt(ours['aruco'][key], digits)} |")
+    lines.append("")
+    lines.append(f"Render time per 512 x 512 frame: {results['render_ms_per_frame']:.1f} ms. "
+                 "Stable = at least 95 % of jittered frames detected there and at every nearer "
+                 "distance (smaller yaw); yaw sweep at "
+                 f"{results['params']['yaw_sweep_distance_m']} m.")
+    return "\n".join(lines) + "\n"
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    for name, r in results["detectors"].items():
+        ax1.plot(results["distances_m"], r["distance_rates"], marker="o", label=name)
+        ax2.plot(results["yaws_deg"], r["yaw_rates"], marker="o", label=name)
+    ax1.set_xlabel("distance [m]")
+    ax1.set_ylabel("detection rate")
+    ax1.set_title("marker facing the camera")
+    ax2.set_xlabel("marker yaw [deg]")
+    ax2.set_title(f"at {results['params']['yaw_sweep_distance_m']} m")
+    for ax in (ax1, ax2):
+        ax.axhline(0.95, color="grey", lw=0.5, ls="--")
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def run_bench(params: BenchParams, out_dir: Path, *, camera: CameraParams | None = None,
+              marker: MarkerSpec | None = None) -> dict:
+    """Builds the bench, sweeps, writes results.json, table.md, detection_rate.png."""
+    camera = camera or CameraParams()
+    marker = marker or MarkerSpec()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bench = build(camera=camera, marker=marker)
+    start = time.perf_counter()
+    results = sweep(bench, params, marker, camera)
+    results["wall_time_s"] = time.perf_counter() - start
+    results["params"] = asdict(params)
+    results["marker"] = asdict(marker)
+    results["thesis"] = THESIS_TABLE
+
+    def clean(value):
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [clean(v) for v in value]
+        return value
+
+    results = clean(results)
+    (out_dir / "results.json").write_text(json.dumps(results, indent=1))
+    (out_dir / "table.md").write_text(table_markdown(results))
+    plot(results, out_dir / "detection_rate.png")
+    return results
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true", help="coarse sweep for CI (< 2 min)")
+    parser.add_argument("--out", default="out/bench_detectors", help="output directory")
+    parser.add_argument("--seed", type=int, default=0, help="jitter seed")
+
+
+def run(args) -> int:
+    params = quick_params() if args.quick else BenchParams()
+    params.seed = int(args.seed)
+    results = run_bench(params, Path(args.out))
+    print(table_markdown(results))
+    print(f"wrote {args.out}/results.json, table.md, detection_rate.png "
+          f"({results['wall_time_s']:.1f} s)")
+    return 0
