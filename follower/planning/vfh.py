@@ -48,6 +48,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+_ANGLE_TOLERANCE = 1e-9  # [rad] a sector centre exactly on beta +- gamma counts as covered
+
 
 @dataclass(kw_only=True)
 class VfhParams:
@@ -220,7 +222,8 @@ def certainty_grid(points_B, params: VfhParams) -> np.ndarray:
     points_B = np.asarray(points_B, dtype=float).reshape(-1, 2)
     idx = np.rint(points_B / params.cell_size_m).astype(np.int64)
     inside = np.all(np.abs(idx) <= h, axis=1)
-    inside &= np.einsum("ij,ij->i", idx, idx) * params.cell_size_m**2 <= params.map_radius_m**2
+    window_cells = params.map_radius_m / params.cell_size_m
+    inside &= np.einsum("ij,ij->i", idx, idx) <= window_cells**2 + 1e-9
     idx = idx[inside] + h
     counts = np.bincount(idx[:, 0] * g + idx[:, 1], minlength=g * g).reshape(g, g)
     return np.minimum(counts, int(params.certainty_max))
@@ -246,7 +249,7 @@ def primary_histogram(grid, params: VfhParams) -> np.ndarray:
     gamma = np.arcsin(np.minimum(ratio, 1.0))
     sector_angles = np.arange(n) * params.sector_rad
     diff = np.abs(np.mod(sector_angles[None, :] - beta[:, None] + np.pi, 2 * np.pi) - np.pi)
-    covered = diff <= gamma[:, None]
+    covered = diff <= gamma[:, None] + _ANGLE_TOLERANCE
     return m @ covered
 
 
