@@ -66,7 +66,9 @@ def world_to_measurement(
     return range_m, bearing_rad
 
 
-def target_distance_bearing(target_xy: Sequence[float], pose: Sequence[float]) -> tuple[float, float]:
+def target_distance_bearing(
+    target_xy: Sequence[float], pose: Sequence[float]
+) -> tuple[float, float]:
     """The controller's input ``(d_m, phi_rad)`` from eqs. 3.18-3.21 (sign fixed, see module).
 
     ``phi = wrap(atan2(y_t, x_t) - h)``, positive when the target is left of the robot;

@@ -216,6 +216,10 @@ class StepReport:
     mahalanobis_sq: float = math.nan
 
 
+#: Slack on time comparisons, so accumulated round-off in periodic times does not decide.
+_TIME_TOLERANCE_S = 1e-9
+
+
 def _is_finite(values) -> bool:
     return bool(np.all(np.isfinite(np.asarray(values, dtype=float))))
 
@@ -347,7 +351,7 @@ class TrackManager:
             if accepted:
                 s.status = TrackStatus.TRACKING
             elif (
-                time_s - s.last_seen_s > p.max_coast_time_s
+                time_s - s.last_seen_s > p.max_coast_time_s + _TIME_TOLERANCE_S
                 or s.position_sigma_m() > p.lost_position_sigma_m
             ):
                 s.status = TrackStatus.LOST
