@@ -1,0 +1,141 @@
+"""``VfhPlanner``: the VFH+ planner as a Drake LeafSystem around :mod:`follower.planning.vfh`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+from follower.conventions import POSE_SIZE, TARGET_ESTIMATE_SIZE, rotation_2d, wrap_angle
+from follower.planning.vfh import VfhParams, VfhResult, scan_to_points, vfh_step
+from follower.sensors.lidar import LidarParams, beam_angles
+
+
+def planar_mount(X_BL) -> tuple[float, float, float]:
+    """``(x, y, yaw)`` of a mount pose (RigidTransform, 4x4, or None = identity) in B."""
+    if X_BL is None:
+        return (0.0, 0.0, 0.0)
+    X = X_BL.GetAsMatrix4() if isinstance(X_BL, RigidTransform) else np.asarray(X_BL, float)
+    return (float(X[0, 3]), float(X[1, 3]), math.atan2(X[1, 0], X[0, 0]))
+
+
+class VfhPlanner(LeafSystem):
+    """VFH+ obstacle avoidance on the lidar scan, steering towards the tracked target.
+
+    .. pydrake_system::
+
+        name: VfhPlanner
+        input_ports:
+        - scan
+        - target_estimate
+        - pose_estimate
+        output_ports:
+        - steering_direction
+        - free_way
+        - speed_factor
+        - primary_histogram
+        - binary_histogram
+
+    Args:
+        params: :class:`~follower.planning.vfh.VfhParams`.
+        lidar_params: the lidar's :class:`~follower.sensors.lidar.LidarParams` (beam
+            angles, max range, rate).
+        X_BL: the lidar mount pose in the robot frame B (RigidTransform or 4x4); only its
+            planar part (x, y, yaw) is used. None = at the robot origin.
+        offset_sec: offset of the periodic update [s]; a little after the lidar's scan (which
+            has offset 0) so the planner uses the fresh scan, not the one a period old.
+
+    Ports: ``scan`` (N ranges [m], beam angles of ``lidar_params``), ``target_estimate``
+    ``[x, y, vx, vy]`` in W, ``pose_estimate`` ``[x, y, heading]`` in W. Outputs, all state
+    (no direct feedthrough): ``steering_direction`` [rad] in B, positive left;
+    ``free_way`` 1.0 if nothing is within ``robot_radius + safety`` of the straight way to
+    the target, else 0.0; ``speed_factor`` in [0, 1]; the two histograms (n sectors).
+
+    Update, every lidar period at ``offset_sec``: the target in B is
+    ``t_B = R(-h) (t_W - p_W)``; the returns ``p_B`` come from the scan and the mount pose;
+    :func:`~follower.planning.vfh.vfh_step` runs with the binary histogram of the previous
+    step (hysteresis) and the previous choice, kept in W (``theta_W = theta_B + h``) and
+    brought back into B with the current heading. When every sector is blocked the direction
+    holds and the speed factor is 0. Before the first update: direction 0, free way 1,
+    speed factor 1, histograms 0. Non-finite inputs skip the update (the state holds).
+    """
+
+    def __init__(self, params: VfhParams | None = None,
+                 lidar_params: LidarParams | None = None, X_BL=None,
+                 offset_sec: float = 0.01):
+        super().__init__()
+        self._params = params if params is not None else VfhParams()
+        self._params.validate()
+        self._lidar_params = lidar_params if lidar_params is not None else LidarParams()
+        self._lidar_params.validate()
+        period = 1.0 / self._lidar_params.rate_hz
+        if not 0.0 <= offset_sec < period:
+            raise ValueError(f"VfhPlanner: offset_sec must be in [0, {period}), got "
+                             f"{offset_sec!r}")
+        self._angles = beam_angles(self._lidar_params)
+        self._mount = planar_mount(X_BL)
+        n = self._params.num_sectors
+
+        self.scan_input_port = self.DeclareVectorInputPort(
+            "scan", self._lidar_params.num_beams)
+        self.target_estimate_input_port = self.DeclareVectorInputPort(
+            "target_estimate", TARGET_ESTIMATE_SIZE)
+        self.pose_estimate_input_port = self.DeclareVectorInputPort("pose_estimate", POSE_SIZE)
+
+        self._steering_index = self.DeclareDiscreteState(1)
+        self._free_way_index = self.DeclareDiscreteState([1.0])
+        self._speed_index = self.DeclareDiscreteState([1.0])
+        self._primary_index = self.DeclareDiscreteState(n)
+        self._binary_index = self.DeclareDiscreteState(n)
+        # [has_previous (0/1), previous direction in W [rad]]
+        self._previous_index = self.DeclareDiscreteState(2)
+
+        self.steering_direction_output_port = self.DeclareStateOutputPort(
+            "steering_direction", self._steering_index)
+        self.free_way_output_port = self.DeclareStateOutputPort("free_way",
+                                                                self._free_way_index)
+        self.speed_factor_output_port = self.DeclareStateOutputPort("speed_factor",
+                                                                    self._speed_index)
+        self.primary_histogram_output_port = self.DeclareStateOutputPort(
+            "primary_histogram", self._primary_index)
+        self.binary_histogram_output_port = self.DeclareStateOutputPort(
+            "binary_histogram", self._binary_index)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=offset_sec,
+                                                update=self._update)
+
+    @property
+    def params(self) -> VfhParams:
+        return self._params
+
+    def compute(self, context) -> VfhResult | None:
+        """The VFH+ step the next update would make (None if an input is not finite)."""
+        ranges = self.scan_input_port.Eval(context)
+        target_W = self.target_estimate_input_port.Eval(context)
+        pose_W = self.pose_estimate_input_port.Eval(context)
+        if not (np.all(np.isfinite(target_W[:2])) and np.all(np.isfinite(pose_W))):
+            return None
+        heading = float(pose_W[2])
+        target_B = rotation_2d(-heading) @ (np.asarray(target_W[:2]) - pose_W[:2])
+        points_B = scan_to_points(ranges, self._angles, self._lidar_params.max_range_m,
+                                  self._mount)
+        previous = context.get_discrete_state(self._previous_index).get_value()
+        previous_B = wrap_angle(previous[1] - heading) if previous[0] > 0.5 else None
+        binary = context.get_discrete_state(self._binary_index).get_value()
+        return vfh_step(points_B, target_B, self._params, previous_binary=binary,
+                        previous_direction_rad=previous_B)
+
+    def _update(self, context, discrete_state):
+        result = self.compute(context)
+        if result is None:
+            return
+        heading = float(self.pose_estimate_input_port.Eval(context)[2])
+        discrete_state.set_value(self._steering_index, [result.direction_rad])
+        discrete_state.set_value(self._free_way_index, [1.0 if result.free_way else 0.0])
+        discrete_state.set_value(self._speed_index, [result.speed_factor])
+        discrete_state.set_value(self._primary_index, result.primary_histogram)
+        discrete_state.set_value(self._binary_index, result.binary_histogram.astype(float))
+        if not result.blocked:
+            discrete_state.set_value(self._previous_index,
+                                     [1.0, wrap_angle(result.direction_rad + heading)])

@@ -1,0 +1,154 @@
+"""VfhPlanner ports, rate, frames and state on a tiny context."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+
+from follower.conventions import rotation_2d
+from follower.planning.vfh import VfhParams, scan_to_points, vfh_step
+from follower.planning.vfh_system import VfhPlanner
+from follower.sensors.lidar import LidarParams, Primitive, RayCaster, beam_angles, cast_scan
+
+LIDAR = LidarParams(range_noise_std_m=0.0)
+MOUNT = (0.15, 0.0, 0.0)
+
+
+def world_pose(x, y, z, yaw):
+    X = np.eye(4)
+    X[:2, :2] = rotation_2d(yaw)
+    X[:3, 3] = (x, y, z)
+    return X
+
+
+def wall_gap_scan(robot_pose, wall_x_B=1.5, gap=(-0.1, 1.1)):
+    """Scan of a gapped wall ahead of a robot at ``robot_pose`` [x, y, h] in W."""
+    x, y, h = robot_pose
+    prims = [Primitive("box", (0.1, 6.0, 2.0)), Primitive("box", (0.1, 6.0, 2.0))]
+    poses = []
+    for y_B in (gap[0] - 3.0, gap[1] + 3.0):
+        p = np.array([x, y]) + rotation_2d(h) @ np.array([wall_x_B, y_B])
+        poses.append(world_pose(p[0], p[1], 0.5, h))
+    X_WL = world_pose(*(np.array([x, y]) + rotation_2d(h) @ np.array(MOUNT[:2])), 0.3, h)
+    ranges, _ = cast_scan(RayCaster(prims), X_WL, np.stack(poses), LIDAR)
+    return ranges
+
+
+def make(params=None, **kwargs):
+    dut = VfhPlanner(params or VfhParams(), LIDAR, X_BL=RigidTransform(list(MOUNT)), **kwargs)
+    return dut, dut.CreateDefaultContext()
+
+
+def fix(dut, context, scan, target_W, pose_W):
+    dut.GetInputPort("scan").FixValue(context, scan)
+    dut.GetInputPort("target_estimate").FixValue(context, np.r_[target_W, 0.0, 0.0])
+    dut.GetInputPort("pose_estimate").FixValue(context, pose_W)
+
+
+def step(dut, context):
+    values = dut.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(values)
+    names = ["steering_direction", "free_way", "speed_factor"]
+    return [dut.GetOutputPort(name).Eval(context)[0] for name in names]
+
+
+def test_ports_rate_and_initial_outputs():
+    dut, context = make()
+    assert [dut.get_input_port(i).get_name() for i in range(dut.num_input_ports())] == [
+        "scan", "target_estimate", "pose_estimate"]
+    assert dut.GetInputPort("scan").size() == 360
+    for name in ("steering_direction", "free_way", "speed_factor"):
+        assert dut.GetOutputPort(name).size() == 1
+    assert dut.GetOutputPort("binary_histogram").size() == 24
+    attribute = dut.GetUniquePeriodicDiscreteUpdateAttribute()
+    np.testing.assert_allclose(attribute.period_sec(), 1.0 / LIDAR.rate_hz)
+    np.testing.assert_allclose(attribute.offset_sec(), 0.01)
+    for i in range(dut.num_output_ports()):
+        for j in range(dut.num_input_ports()):
+            assert not dut.HasDirectFeedthrough(j, i)
+    np.testing.assert_array_equal(dut.GetOutputPort("free_way").Eval(context), [1.0])
+    np.testing.assert_array_equal(dut.GetOutputPort("speed_factor").Eval(context), [1.0])
+
+
+def test_free_space_steers_at_the_target_in_the_robot_frame():
+    dut, context = make()
+    pose_W = np.array([1.0, 2.0, 0.7])
+    target_B = np.array([2.0, -1.0])
+    target_W = pose_W[:2] + rotation_2d(pose_W[2]) @ target_B
+    fix(dut, context, np.full(360, LIDAR.max_range_m), target_W, pose_W)
+    steering, free_way, speed = step(dut, context)
+    np.testing.assert_allclose(steering, math.atan2(-1.0, 2.0), atol=1e-12)
+    assert free_way == 1.0 and speed == 1.0
+
+
+def test_gap_matches_the_pure_planner_and_any_robot_pose():
+    # The same scene in the robot frame, seen from two different world poses, gives the same
+    # steering; both equal the pure function's result on the mount-shifted returns.
+    outputs = []
+    for pose_W in (np.array([0.0, 0.0, 0.0]), np.array([-3.0, 4.0, 2.5])):
+        dut, context = make()
+        target_W = pose_W[:2] + rotation_2d(pose_W[2]) @ np.array([4.0, 0.0])
+        scan = wall_gap_scan(pose_W)
+        fix(dut, context, scan, target_W, pose_W)
+        outputs.append(step(dut, context))
+        points = scan_to_points(scan, beam_angles(LIDAR), LIDAR.max_range_m, MOUNT)
+        expected = vfh_step(points, np.array([4.0, 0.0]), VfhParams())
+        np.testing.assert_allclose(outputs[-1][0], expected.direction_rad, atol=1e-9)
+        np.testing.assert_allclose(dut.GetOutputPort("binary_histogram").Eval(context),
+                                   expected.binary_histogram)
+    np.testing.assert_allclose(outputs[0], outputs[1], atol=1e-9)
+    steering, free_way, speed = outputs[0]
+    assert free_way == 0.0
+    assert -0.1 + 0.3 <= 1.5 * math.tan(steering) <= 1.1 - 0.3
+    assert speed < 1.0
+
+
+def test_hysteresis_and_previous_choice_live_in_the_state():
+    params = VfhParams()
+    dut, context = make(params)
+    pose_W = np.array([0.0, 0.0, 0.0])
+    # A small arc of returns ahead whose histogram value sits between tau_low and tau_high
+    # in sector 0 (searched over its distance).
+    scan = np.full(360, LIDAR.max_range_m)
+    for distance in np.arange(1.0, 3.0, 0.01):
+        trial = scan.copy()
+        trial[[-2, -1, 0, 1, 2]] = distance
+        points = scan_to_points(trial, beam_angles(LIDAR), LIDAR.max_range_m, MOUNT)
+        h0 = vfh_step(points, np.array([5.0, 0.0]), params).primary_histogram[0]
+        if params.tau_low < h0 < params.tau_high:
+            scan = trial
+            break
+    else:
+        pytest.fail("no in-between distance found")
+    fix(dut, context, scan, np.array([5.0, 0.0]), pose_W)
+    binary = dut.GetOutputPort("binary_histogram")
+    step(dut, context)
+    assert binary.Eval(context)[0] == 0.0  # previous was free -> stays free
+    blocked = np.zeros(24)
+    blocked[0] = 1.0
+    context.SetDiscreteState(4, blocked)
+    steering, _, _ = step(dut, context)
+    assert binary.Eval(context)[0] == 1.0  # previous was blocked -> stays blocked
+    assert steering != 0.0
+    # The previous choice is kept in W: [1, direction + heading].
+    previous = context.get_discrete_state(5).get_value()
+    np.testing.assert_allclose(previous, [1.0, steering + pose_W[2]])
+
+
+def test_non_finite_inputs_hold_the_state():
+    dut, context = make()
+    fix(dut, context, np.full(360, 10.0), np.array([np.nan, 0.0]), np.zeros(3))
+    before = context.get_discrete_state().get_vector(0).get_value().copy()
+    step(dut, context)
+    np.testing.assert_array_equal(context.get_discrete_state().get_vector(0).get_value(),
+                                  before)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="offset_sec"):
+        VfhPlanner(VfhParams(), LIDAR, offset_sec=0.5)
+    params = VfhParams()
+    params.tau_high = 1.0
+    with pytest.raises(ValueError, match="tau_high"):
+        VfhPlanner(params, LIDAR)
