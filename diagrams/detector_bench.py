@@ -14,7 +14,6 @@ centre within a few pixels of the true projected centre.
 (thesis numbers beside ours) and ``detection_rate.png``.
 """
 
-from __future__ import annotations
 
 import argparse
 import json

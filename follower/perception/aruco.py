@@ -15,7 +15,6 @@ Two stages:
 Corners come out in the order of :mod:`follower.perception.detection` (OpenCV's).
 """
 
-from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
@@ -24,7 +23,13 @@ import cv2
 import numpy as np
 
 from follower.perception.detection import Detection, DetectionResult
-from follower.perception.preprocess import PreprocessParams, find_quads, side_lengths, to_gray
+from follower.perception.preprocess import (
+    PreprocessParams,
+    find_quads,
+    refine_quad,
+    side_lengths,
+    to_gray,
+)
 from follower.world.marker import aruco_dictionary
 
 
@@ -44,6 +49,9 @@ class ArucoParams:
         min_perimeter_rate: minimum marker perimeter as a fraction of the image size.
         corner_refinement: ``"subpix"``, ``"contour"``, ``"apriltag"`` or ``"none"``.
         small_markers: run the second stage for small markers.
+        refine_corners: re-refine OpenCV's corners (upsampled edge fit below
+            ``small.upsample_below_px``, else ``cornerSubPix``); OpenCV's sub-pixel corners
+            sit about 0.5 px inside the black square on rendered frames.
         small_below_px: candidates whose shortest side is below this go to stage 2 [px].
         cell_px: pixels per cell of the warped grid in stage 2.
         min_cell_contrast: minimum grey-level difference of the brightest and darkest cell.
@@ -58,6 +66,7 @@ class ArucoParams:
     min_perimeter_rate: float = 0.015
     corner_refinement: str = "subpix"
     small_markers: bool = True
+    refine_corners: bool = True
     small_below_px: float = 24.0
     cell_px: int = 5
     min_cell_contrast: float = 40.0
@@ -141,7 +150,10 @@ class ArucoMarkerDetector:
         detections = []
         if ids is not None:
             for quad, marker_id in zip(corners, np.asarray(ids).ravel(), strict=True):
-                detections.append(Detection(corners=np.asarray(quad, float).reshape(4, 2),
+                quad = np.asarray(quad, np.float32).reshape(4, 2)
+                if self.params.refine_corners:
+                    quad = refine_quad(gray, quad, self.params.small)
+                detections.append(Detection(corners=quad.astype(float),
                                             marker_id=int(marker_id), score=1.0))
         candidates = len(detections) + (0 if rejected is None else len(rejected))
         if self.params.small_markers and not any(self._is_target(d.marker_id)

@@ -15,7 +15,6 @@ picture that is not a bit grid. For small candidates the template is first reduc
 candidate's size and enlarged again, so that it carries the same blur as the warped patch.
 """
 
-from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field

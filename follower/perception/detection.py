@@ -7,7 +7,6 @@ Corner order (documented once, used everywhere): image pixel coordinates ``[x, y
 clockwise in the image.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 

@@ -1,6 +1,5 @@
 """``MarkerDetector``: the Drake LeafSystem around the pure detectors and measurement."""
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 

@@ -17,7 +17,6 @@ Bearing sign (:mod:`follower.conventions`): positive = left of the optical axis.
 Degenerate quads and non-finite results are rejected (``None``).
 """
 
-from __future__ import annotations
 
 import math
 from dataclasses import dataclass

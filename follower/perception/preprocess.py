@@ -10,7 +10,6 @@ starting from an arbitrary corner; the detectors rotate it so that corner 0 is t
 marker's top-left (see :mod:`follower.perception.detection`).
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 

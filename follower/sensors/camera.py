@@ -10,7 +10,6 @@ centres at +0.5), so the camera is built with ``center = c + 0.5 = size / 2`` (m
 centred marker renders centred on OpenCV column 255.5 of 512).
 """
 
-from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
