@@ -180,6 +180,7 @@ class VfhResult:
     target_sector: float
     chosen_sector: float
     primary_histogram: np.ndarray
+    target_B: np.ndarray
     binary_histogram: np.ndarray
     valleys: list[Valley] = field(default_factory=list)
     candidates: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -372,8 +373,9 @@ def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,
         return VfhResult(direction_rad=direction, free_way=free_way, speed_factor=0.0,
                          blocked=True, target_bearing_rad=target_bearing,
                          target_sector=target_sector, chosen_sector=math.nan,
-                         primary_histogram=primary, binary_histogram=binary, valleys=valleys,
-                         certainty_grid=grid, points_B=kept, removed_points_B=removed)
+                         primary_histogram=primary, target_B=target_B,
+                         binary_histogram=binary, valleys=valleys, certainty_grid=grid,
+                         points_B=kept, removed_points_B=removed)
 
     costs = candidate_costs(candidates, target_sector, previous_sector, params)
     best = int(np.argmin(costs))
@@ -385,6 +387,7 @@ def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,
     return VfhResult(direction_rad=direction, free_way=free_way, speed_factor=float(speed),
                      blocked=False, target_bearing_rad=target_bearing,
                      target_sector=target_sector, chosen_sector=chosen,
-                     primary_histogram=primary, binary_histogram=binary, valleys=valleys,
+                     primary_histogram=primary, target_B=target_B,
+                     binary_histogram=binary, valleys=valleys,
                      candidates=candidates, candidate_costs=costs, candidate_valleys=owners,
                      certainty_grid=grid, points_B=kept, removed_points_B=removed)
