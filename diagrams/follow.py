@@ -183,6 +183,22 @@ def build(scene: Scene, *, asset_dir: Path, meshcat: Meshcat | None = None,
     return out
 
 
+def frame_meshcat(meshcat: Meshcat, scene: Scene) -> None:
+    """Hides the grid (it z-fights the floor) and looks at the scene from above-behind."""
+    points = [scene.robot.start_xy_m] + [w for p in scene.people() for w in p.path.waypoints_m]
+    points += [ob.xy_m for ob in scene.obstacles]
+    if scene.leader is not None:
+        points.append(scene.leader.start_xy_m)
+    xy = np.asarray(points, dtype=float)
+    centre = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+    extent = max(4.0, float(np.max(xy.max(axis=0) - xy.min(axis=0))))
+    yaw = math.radians(scene.robot.start_yaw_deg)
+    behind = np.array([-math.cos(yaw), -math.sin(yaw)]) * 0.6 * extent
+    meshcat.SetProperty("/Grid", "visible", False)
+    meshcat.SetCameraPose(camera_in_world=[*(centre + behind), 0.8 * extent],
+                          target_in_world=[*centre, 0.0])
+
+
 def collect_recording(follow: FollowDiagram, root_context) -> Recording:
     """Reads every logger's data so far into a :class:`Recording`."""
     recording = Recording()
@@ -248,6 +264,8 @@ def simulate(scene: Scene, *, duration_s: float, asset_dir: Path,
     completed = False
     error: BaseException | None = None
     simulator.Initialize()
+    if meshcat is not None:
+        frame_meshcat(meshcat, scene)  # after Initialize: the visualizer resets the view
     try:
         t = 0.0
         while t < duration_s - 1e-9:

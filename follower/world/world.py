@@ -174,8 +174,8 @@ def add_ground(plant) -> None:
         world, RigidTransform(), HalfSpace(), "ground_collision", _friction_props(1.0)
     )
     _register_visual(
-        plant, world, RigidTransform([0, 0, -0.005]), Box(60.0, 60.0, 0.01), "ground",
-        [0.55, 0.62, 0.50, 1.0],
+        plant, world, RigidTransform([0, 0, -0.006]), Box(60.0, 60.0, 0.01), "ground",
+        [0.72, 0.78, 0.66, 1.0],
     )
 
 
