@@ -187,8 +187,8 @@ def _hit_box(o, d, dims):
 
 def _hit_sphere(o, d, dims):
     r = dims[:, 0:1]
-    half_b = np.einsum("pk,pnk->pn", o, d)
-    c = np.einsum("pk,pk->p", o, o)[:, None] - r * r
+    half_b = np.matmul(d, o[:, :, None])[..., 0]
+    c = np.sum(o * o, axis=1)[:, None] - r * r
     a = np.ones_like(half_b)
     return _first_hit(*_quadratic_interval(a, half_b, c))
 
@@ -198,9 +198,9 @@ def _hit_ellipsoid(o, d, dims):
     axes = np.maximum(dims, _TINY)
     os = o / axes
     ds = d / axes[:, None, :]
-    a = np.einsum("pnk,pnk->pn", ds, ds)
-    half_b = np.einsum("pk,pnk->pn", os, ds)
-    c = np.einsum("pk,pk->p", os, os)[:, None] - 1.0
+    a = np.sum(ds * ds, axis=2)
+    half_b = np.matmul(ds, os[:, :, None])[..., 0]
+    c = np.sum(os * os, axis=1)[:, None] - 1.0
     return _first_hit(*_quadratic_interval(a, half_b, c))
 
 
@@ -297,8 +297,8 @@ class RayCaster:
             R_WG = poses_W[index, :3, :3]
             p_WG = poses_W[index, :3, 3]
             # Origin and directions in each primitive's frame: R_GW (o_W - p_WG), R_GW u_W.
-            o_G = np.einsum("pji,pj->pi", R_WG, origin_W[None, :] - p_WG)
-            d_G = np.einsum("pji,nj->pni", R_WG, directions_W)
+            o_G = np.matmul((origin_W[None, :] - p_WG)[:, None, :], R_WG)[:, 0, :]
+            d_G = np.matmul(directions_W, R_WG)  # (P, N, 3): row-vector form of R_GW u_W
             t = hit_function(o_G, d_G, dims)  # (P, N)
             best = np.argmin(t, axis=0)
             t_best = t[best, np.arange(n)]
