@@ -255,6 +255,12 @@ class RayCaster:
     The primitives (kinds and dimensions) are fixed at construction and grouped by kind;
     their poses are passed to every :meth:`cast`, in the order of ``primitives``.
 
+    Fast path: when every ray is horizontal (a level mount), an *upright* box, cylinder,
+    sphere or capsule (its z axis vertical) is cut by the scan plane into a rectangle or a
+    disc (or nothing: a table top above the plane, the ground box below it), and the cast
+    is done in 2-D. Everything else (tilted shapes, ellipsoids, a tilted mount) takes the
+    general 3-D path. Both give the same distances (tests check them against each other).
+
     Args:
         primitives: the solids; the hit index returned by :meth:`cast` indexes this list.
     """
@@ -267,7 +273,10 @@ class RayCaster:
                              dtype=np.intp)
             if index.size:
                 dims = np.array([self.primitives[i].dimensions for i in index], dtype=float)
-                self._groups.append((_HIT_FUNCTIONS[kind], index, dims))
+                self._groups.append((kind, _HIT_FUNCTIONS[kind], index, dims))
+        self._kind = {kind: index for kind, _, index, _ in self._groups}
+        self._dims = {kind: dims for kind, _, _, dims in self._groups}
+        self.use_fast_path = True
 
     def __len__(self) -> int:
         return len(self.primitives)
@@ -283,7 +292,8 @@ class RayCaster:
 
         Returns:
             ``(ranges, hit_index)``: ``(N,)`` float ranges [m] (``max_range_m`` where nothing
-            is hit) and ``(N,)`` int indices into ``primitives`` (-1 where nothing is hit).
+            is hit) and ``(N,)`` int indices into ``primitives`` (-1 where nothing is hit);
+            of primitives hit at the same distance, the first in the list is reported.
         """
         origin_W = np.asarray(origin_W, dtype=float).reshape(3)
         directions_W = np.asarray(directions_W, dtype=float).reshape(-1, 3)
@@ -293,21 +303,78 @@ class RayCaster:
         if not self.primitives:
             return ranges, hit
         poses_W = np.asarray(poses_W, dtype=float).reshape(len(self.primitives), 4, 4)
-        for hit_function, index, dims in self._groups:
+        t_all = np.full((len(self.primitives), n), np.inf)
+        done = np.zeros(len(self.primitives), dtype=bool)
+        if self.use_fast_path and np.all(np.abs(directions_W[:, 2]) < _TINY):
+            self._cast_level(origin_W, directions_W, poses_W, t_all, done)
+        for _, hit_function, index, dims in self._groups:
+            todo = ~done[index]
+            if not todo.any():
+                continue
+            index, dims = index[todo], dims[todo]
             R_WG = poses_W[index, :3, :3]
             p_WG = poses_W[index, :3, 3]
             # Origin and directions in each primitive's frame: R_GW (o_W - p_WG), R_GW u_W.
             o_G = np.matmul((origin_W[None, :] - p_WG)[:, None, :], R_WG)[:, 0, :]
             d_G = np.matmul(directions_W, R_WG)  # (P, N, 3): row-vector form of R_GW u_W
-            t = hit_function(o_G, d_G, dims)  # (P, N)
-            best = np.argmin(t, axis=0)
-            t_best = t[best, np.arange(n)]
-            closer = t_best <= ranges
-            # Ties keep the earlier kind; a hit exactly at max_range is still reported.
-            closer &= (t_best < ranges) | (hit < 0)
-            ranges = np.where(closer, t_best, ranges)
-            hit = np.where(closer, index[best], hit)
-        return ranges, hit
+            t_all[index] = hit_function(o_G, d_G, dims)
+        best = np.argmin(t_all, axis=0)
+        t_best = t_all[best, np.arange(n)]
+        seen = t_best <= max_range_m
+        return np.where(seen, t_best, ranges), np.where(seen, best, hit)
+
+    def _cast_level(self, origin_W, directions_W, poses_W, t_all, done):
+        """2-D cast against the upright primitives' cuts by the plane z = origin_W[2]."""
+        upright = np.abs(poses_W[:, 2, 2]) > 1.0 - _TINY
+        dz = np.abs(origin_W[2] - poses_W[:, 2, 3])
+        d2 = directions_W[:, :2]
+        centres, radii, discs = [], [], []
+        for kind in ("cylinder", "sphere", "capsule"):
+            index = self._kind.get(kind)
+            if index is None:
+                continue
+            dims = self._dims[kind]
+            sel = upright[index]
+            index, dims, h = index[sel], dims[sel], dz[index[sel]]
+            r = dims[:, 0]
+            if kind == "cylinder":
+                cut = np.where(h <= 0.5 * dims[:, 1], r, -1.0)
+            elif kind == "sphere":
+                cut = np.where(h <= r, np.sqrt(np.maximum(r * r - h * h, 0.0)), -1.0)
+            else:
+                e = np.maximum(h - 0.5 * dims[:, 1], 0.0)
+                cut = np.where(e <= r, np.sqrt(np.maximum(r * r - e * e, 0.0)), -1.0)
+            done[index] = True  # cut or not, an upright shape is settled here
+            present = cut >= 0.0
+            discs.append(index[present])
+            radii.append(cut[present])
+            centres.append(poses_W[index[present], :2, 3])
+        if discs and sum(len(i) for i in discs):
+            index = np.concatenate(discs)
+            rho = np.concatenate(radii)
+            c = np.concatenate(centres) - origin_W[None, :2]  # (P, 2) centre - origin
+            # |t u - c|^2 = rho^2:  t^2 - 2 (u.c) t + |c|^2 - rho^2 = 0  (|u| = 1).
+            uc = c @ d2.T  # (P, N)
+            k = (np.sum(c * c, axis=1) - rho * rho)[:, None]
+            disc = uc * uc - k
+            sq = np.sqrt(np.maximum(disc, 0.0))
+            t_in, t_out = uc - sq, uc + sq
+            t_all[index] = np.where(disc >= 0.0, _first_hit(t_in, t_out), np.inf)
+        index = self._kind.get("box")
+        if index is not None:
+            dims = self._dims["box"]
+            sel = upright[index]
+            index, dims = index[sel], dims[sel]
+            done[index] = True
+            present = dz[index] <= 0.5 * dims[:, 2]
+            index, dims = index[present], dims[present]
+            if index.size:
+                R2 = poses_W[index, :2, :2]  # orthogonal for an upright box
+                o_G = np.matmul((origin_W[None, :2] - poses_W[index, :2, 3])[:, None, :],
+                                R2)[:, 0, :]
+                d_G = np.matmul(d2, R2)  # (P, N, 2)
+                t_in, t_out = _slab_interval(o_G[:, None, :], d_G, 0.5 * dims[:, None, :2])
+                t_all[index] = _first_hit(t_in, t_out)
 
 
 def cast_scan(caster: RayCaster, X_WL, poses_W, params: LidarParams, angles=None):

@@ -283,3 +283,29 @@ def test_bad_primitive_and_yaml_loading():
         Primitive("box", (1.0, 2.0))
     p = yaml_load_typed(schema=LidarParams, data="num_beams: 180\nmax_range_m: 8.0\n")
     assert p.num_beams == 180 and p.max_range_m == 8.0 and p.rate_hz == 10.0
+
+
+def test_level_fast_path_agrees_with_the_general_path():
+    """Upright shapes cut in 2-D give the 3-D path's distances, at heights through every
+    part of them (capsule caps, sphere rims, above and below boxes)."""
+    rng = np.random.default_rng(9)
+    kinds = [("box", (0.8, 0.4, 1.0)), ("cylinder", (0.3, 1.0)), ("sphere", (0.6,)),
+             ("capsule", (0.25, 0.8)), ("ellipsoid", (0.5, 0.3, 0.7))]
+    prims = [Primitive(k, d) for k, d in kinds for _ in range(3)]
+    params = LidarParams(num_beams=180)
+    for trial in range(6):
+        poses = []
+        for _ in prims:
+            flip = math.pi if rng.random() < 0.3 else 0.0  # upside down is still upright
+            poses.append(pose((*rng.uniform(-5, 5, 2), rng.uniform(0.0, 1.0)),
+                              rng.uniform(-np.pi, np.pi), roll=flip))
+        poses = np.stack(poses)
+        X_WL = pose((rng.uniform(-1, 1), rng.uniform(-1, 1), 0.5), rng.uniform(-3, 3))
+        fast = RayCaster(prims)
+        slow = RayCaster(prims)
+        slow.use_fast_path = False
+        r_fast, h_fast = cast_scan(fast, X_WL, poses, params)
+        r_slow, h_slow = cast_scan(slow, X_WL, poses, params)
+        np.testing.assert_allclose(r_fast, r_slow, rtol=1e-9, atol=1e-9)
+        np.testing.assert_array_equal(h_fast, h_slow)
+        assert np.count_nonzero(h_fast >= 0) > 20
