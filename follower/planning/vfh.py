@@ -38,9 +38,12 @@ The steps, as in the thesis, with its loose ends fixed:
 
 Outputs besides the direction: ``free_way`` (no return, after exclusion, within
 ``r_rob + d_safety`` of the straight segment from the robot to the target), and a
-``speed_factor``: 1 in a wide valley, ``max(min_speed_factor, width / s_max)`` in a narrow
-one (the thesis's robot slowed between the tree and the passer-by), 0 when every sector is
-blocked (then the direction is the previous choice, or 0).
+``speed_factor`` for the valley the robot drives through: 1 in a wide valley,
+``max(min_speed_factor, width / s_max)`` in a narrow one (the thesis's robot slowed between
+the tree and the passer-by), 0 when every sector is blocked (then the direction is the
+previous choice, or 0). With a free way the robot heads straight for the target, so the
+valley is the one holding the target's sector (``min_speed_factor`` if that sector itself
+is blocked: obstacles flank the corridor); otherwise it is the chosen candidate's valley.
 """
 
 import math
@@ -337,6 +340,27 @@ def direct_way_is_free(points_B, target_B, half_width_m: float) -> bool:
     return bool(np.all(dist > half_width_m))
 
 
+def _valley_speed_factor(width: int, params: VfhParams) -> float:
+    if width >= params.s_max_sectors:
+        return 1.0
+    return max(params.min_speed_factor, width / params.s_max_sectors)
+
+
+def _speed_factor(valleys, chosen_valley: int, target_sector: float, binary, free_way: bool,
+                  params: VfhParams) -> float:
+    """Speed factor of the valley the robot will drive through (see the module docstring)."""
+    if not free_way:
+        return _valley_speed_factor(valleys[chosen_valley].width, params)
+    n = params.num_sectors
+    k_t = int(round(target_sector)) % n
+    if binary[k_t]:
+        return float(params.min_speed_factor)
+    for valley in valleys:
+        if (k_t - valley.right) % n < valley.width:
+            return _valley_speed_factor(valley.width, params)
+    return 1.0  # not reached: a free sector lies in a valley
+
+
 def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,
              previous_direction_rad: float | None = None) -> VfhResult:
     """One VFH+ step from scan returns ``points_B`` (K, 2) and the target ``target_B`` (2,).
@@ -381,9 +405,7 @@ def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,
     best = int(np.argmin(costs))
     chosen = float(candidates[best])
     direction = float(np.pi - np.mod(np.pi - chosen * alpha, 2 * np.pi))
-    width = valleys[owners[best]].width
-    speed = (1.0 if width >= params.s_max_sectors
-             else max(params.min_speed_factor, width / params.s_max_sectors))
+    speed = _speed_factor(valleys, owners[best], target_sector, binary, free_way, params)
     return VfhResult(direction_rad=direction, free_way=free_way, speed_factor=float(speed),
                      blocked=False, target_bearing_rad=target_bearing,
                      target_sector=target_sector, chosen_sector=chosen,

@@ -297,3 +297,23 @@ def test_bad_params_name_the_field(field, value):
 def test_yaml_loading():
     p = yaml_load_typed(schema=VfhParams, data="sector_deg: 10.0\ntau_high: 90.0\n")
     assert p.num_sectors == 36 and p.tau_high == 90.0 and p.mu1 == 5.0
+
+
+def test_slows_down_between_the_tree_and_a_passer_by():
+    """Thesis §5: a narrow gap between the tree and a passer-by, the target beyond it."""
+    tree, person = Primitive("cylinder", (0.2, 3.0)), Primitive("capsule", (0.2, 1.4))
+    target = np.array([3.0, 0.0])
+    pts = scene_points([tree, person, person],
+                       [pose(1.5, 0.7), pose(1.5, -0.7, z=0.9), pose(*target, z=0.9)])
+    res = vfh_step(pts, target, PARAMS)
+    assert res.free_way  # 0.5 m from the line to each surface > r_rob + d_safety = 0.4
+    assert res.binary_histogram[0] == 0
+    valley = next(v for v in res.valleys if (0 - v.right) % 24 < v.width)
+    assert valley.width < PARAMS.s_max_sectors
+    np.testing.assert_allclose(res.speed_factor, max(PARAMS.min_speed_factor,
+                                                     valley.width / PARAMS.s_max_sectors))
+    # Move the passer-by away: the same target is reached at full speed.
+    pts = scene_points([tree, person, person],
+                       [pose(1.5, 2.5), pose(1.5, -2.5, z=0.9), pose(*target, z=0.9)])
+    res = vfh_step(pts, target, PARAMS)
+    assert res.free_way and res.speed_factor == 1.0 and res.direction_rad == 0.0

@@ -293,7 +293,7 @@ def test_level_fast_path_agrees_with_the_general_path():
              ("capsule", (0.25, 0.8)), ("ellipsoid", (0.5, 0.3, 0.7))]
     prims = [Primitive(k, d) for k, d in kinds for _ in range(3)]
     params = LidarParams(num_beams=180)
-    for trial in range(6):
+    for _ in range(6):
         poses = []
         for _ in prims:
             flip = math.pi if rng.random() < 0.3 else 0.0  # upside down is still upright
