@@ -42,8 +42,10 @@ Outputs besides the direction: ``free_way`` (no return, after exclusion, within
 ``max(min_speed_factor, width / s_max)`` in a narrow one (the thesis's robot slowed between
 the tree and the passer-by), 0 when every sector is blocked (then the direction is the
 previous choice, or 0). With a free way the robot heads straight for the target, so the
-valley is the one holding the target's sector (``min_speed_factor`` if that sector itself
-is blocked: obstacles flank the corridor); otherwise it is the chosen candidate's valley.
+valley is the one holding the target's sector in the histogram of the returns nearer than
+the target (plus the exclusion radius): what flanks the way, not what stands behind the
+target (``min_speed_factor`` if that sector itself is blocked). Otherwise it is the chosen
+candidate's valley.
 """
 
 import math
@@ -346,16 +348,13 @@ def _valley_speed_factor(width: int, params: VfhParams) -> float:
     return max(params.min_speed_factor, width / params.s_max_sectors)
 
 
-def _speed_factor(valleys, chosen_valley: int, target_sector: float, binary, free_way: bool,
-                  params: VfhParams) -> float:
-    """Speed factor of the valley the robot will drive through (see the module docstring)."""
-    if not free_way:
-        return _valley_speed_factor(valleys[chosen_valley].width, params)
+def _target_valley_speed_factor(binary, target_sector: float, params: VfhParams) -> float:
+    """Speed factor of the valley holding the target's sector (min if it is blocked)."""
     n = params.num_sectors
     k_t = int(round(target_sector)) % n
     if binary[k_t]:
         return float(params.min_speed_factor)
-    for valley in valleys:
+    for valley in find_valleys(binary):
         if (k_t - valley.right) % n < valley.width:
             return _valley_speed_factor(valley.width, params)
     return 1.0  # not reached: a free sector lies in a valley
@@ -405,7 +404,15 @@ def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,
     best = int(np.argmin(costs))
     chosen = float(candidates[best])
     direction = float(np.pi - np.mod(np.pi - chosen * alpha, 2 * np.pi))
-    speed = _speed_factor(valleys, owners[best], target_sector, binary, free_way, params)
+    if free_way:
+        # Only what lies nearer than the target flanks the way to it.
+        reach = float(np.hypot(*target_B)) + params.target_exclusion_radius_m
+        near = kept[np.einsum("ij,ij->i", kept, kept) < reach * reach]
+        near_binary = binary_histogram(primary_histogram(certainty_grid(near, params), params),
+                                       binary, params.tau_low, params.tau_high)
+        speed = _target_valley_speed_factor(near_binary, target_sector, params)
+    else:
+        speed = _valley_speed_factor(valleys[owners[best]].width, params)
     return VfhResult(direction_rad=direction, free_way=free_way, speed_factor=float(speed),
                      blocked=False, target_bearing_rad=target_bearing,
                      target_sector=target_sector, chosen_sector=chosen,

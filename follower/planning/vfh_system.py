@@ -57,7 +57,9 @@ class VfhPlanner(LeafSystem):
     ``t_B = R(-h) (t_W - p_W)``; the returns ``p_B`` come from the scan and the mount pose;
     :func:`~follower.planning.vfh.vfh_step` runs with the binary histogram of the previous
     step (hysteresis) and the previous choice, kept in W (``theta_W = theta_B + h``) and
-    brought back into B with the current heading. When every sector is blocked the direction
+    brought back into B with the current heading. The previous choice is the direction the
+    robot takes: the target bearing when ``free_way`` is 1 (a controller then follows the
+    raw bearing), ``steering_direction`` otherwise. When every sector is blocked the direction
     holds and the speed factor is 0. Before the first update: direction 0, free way 1,
     speed factor 1, histograms 0. Non-finite inputs skip the update (the state holds).
     """
@@ -137,5 +139,6 @@ class VfhPlanner(LeafSystem):
         discrete_state.set_value(self._primary_index, result.primary_histogram)
         discrete_state.set_value(self._binary_index, result.binary_histogram.astype(float))
         if not result.blocked:
-            discrete_state.set_value(self._previous_index,
-                                     [1.0, wrap_angle(result.direction_rad + heading)])
+            # The direction the robot will take: straight at the target when the way is free.
+            driven = result.target_bearing_rad if result.free_way else result.direction_rad
+            discrete_state.set_value(self._previous_index, [1.0, wrap_angle(driven + heading)])

@@ -317,3 +317,14 @@ def test_slows_down_between_the_tree_and_a_passer_by():
                        [pose(1.5, 2.5), pose(1.5, -2.5, z=0.9), pose(*target, z=0.9)])
     res = vfh_step(pts, target, PARAMS)
     assert res.free_way and res.speed_factor == 1.0 and res.direction_rad == 0.0
+
+
+def test_obstacles_behind_the_target_do_not_slow_a_free_way():
+    # A wall 0.8 m behind the target blocks the target's sector, not the way to it.
+    target = np.array([1.0, 0.1])
+    pts = scene_points([Primitive("box", (0.1, 6.0, 2.0)), Primitive("capsule", (0.2, 1.4))],
+                       [pose(1.8, 0.0), pose(*target, z=0.9)])
+    res = vfh_step(pts, target, PARAMS)
+    assert res.free_way
+    assert res.binary_histogram[0] == 1
+    assert res.speed_factor == 1.0

@@ -152,3 +152,15 @@ def test_bad_arguments():
     params.tau_high = 1.0
     with pytest.raises(ValueError, match="tau_high"):
         VfhPlanner(params, LIDAR)
+
+
+def test_previous_choice_is_the_target_bearing_on_a_free_way():
+    dut, context = make()
+    pose_W = np.array([0.5, -0.5, 0.3])
+    target_B = np.array([2.0, 0.5])
+    target_W = pose_W[:2] + rotation_2d(pose_W[2]) @ target_B
+    fix(dut, context, np.full(360, LIDAR.max_range_m), target_W, pose_W)
+    _, free_way, _ = step(dut, context)
+    assert free_way == 1.0
+    previous = context.get_discrete_state(5).get_value()
+    np.testing.assert_allclose(previous, [1.0, math.atan2(0.5, 2.0) + pose_W[2]])
