@@ -31,16 +31,24 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain, TrajectorySo
 from pydrake.trajectories import PiecewisePolynomial
 from pydrake.visualization import AddDefaultVisualization  # noqa: F401  (kept for users)
 
+import dataclasses
+
 from follower.control.diff_drive import DiffDriveParams
+from follower.control.follow_controller_system import FollowController
 from follower.control.diff_drive_system import DiffDriveCommand
 from follower.control.scripted_drive import drive_knots
 from follower.errors import UserError
 from follower.estimation.odometry import OdometryParams
 from follower.estimation.odometry_system import Odometry
+from follower.estimation.tracker_system import TargetTracker
 from follower.evaluation.clearance import ClearanceMonitor
 from follower.evaluation.ground_truth import PlanarPoseOfBodies
 from follower.evaluation.metrics import compute_metrics
+from follower.perception.marker_detector_system import MarkerDetector
+from follower.planning.vfh_system import VfhPlanner
 from follower.recording import Recording, write_text_atomic
+from follower.sensors.camera import add_rgbd_camera
+from follower.sensors.lidar_system import Lidar2d
 from follower.scene import Scene, load_scene, scene_to_yaml
 from follower.world.world import ROBOT, RobotHandles, World, add_world
 
@@ -102,6 +110,78 @@ def _wheel_angle_selector(builder, world: World, handles: RobotHandles):
     return selector
 
 
+def _add_follow_stages(builder, world: World, odometry, drive_params: DiffDriveParams, log):
+    """camera -> detector -> tracker; lidar -> VFH+; both -> FollowController -> drive."""
+    scene, plant, scene_graph = world.scene, world.plant, world.scene_graph
+    settings = scene.follow
+    instance = world.robot.instance
+    chassis = plant.GetBodyByName("chassis", instance)
+
+    camera_frame = plant.GetFrameByName("camera_optical", instance)
+    camera = add_rgbd_camera(builder, scene_graph, plant.GetBodyFrameIdOrThrow(chassis.index()),
+                             camera_frame.GetFixedPoseInBodyFrame(), settings.camera,
+                             name="camera")
+    detector_params = dataclasses.replace(settings.detector,
+                                          marker=scene.target_marker().marker,
+                                          camera=settings.camera)
+    detector = builder.AddNamedSystem("marker_detector", MarkerDetector(detector_params))
+    builder.Connect(camera.color_image_output_port(), detector.GetInputPort("color_image"))
+
+    tracker_params = dataclasses.replace(
+        settings.tracker, camera_offset_m=list(ROBOT.camera_xyz_m[:2]),
+        reference_distance_m=settings.controller.reference_distance_m)
+    tracker = builder.AddNamedSystem("target_tracker", TargetTracker(tracker_params))
+    builder.Connect(detector.GetOutputPort("measurement"), tracker.GetInputPort("measurement"))
+    builder.Connect(odometry.GetOutputPort("pose_estimate"),
+                    tracker.GetInputPort("pose_estimate"))
+
+    lidar_params = dataclasses.replace(settings.lidar, seed=int(scene.seed))
+    X_BL = plant.GetFrameByName("lidar_mount", instance).GetFixedPoseInBodyFrame()
+    lidar = builder.AddNamedSystem("lidar", Lidar2d(plant, scene_graph, chassis, X_BL,
+                                                    lidar_params))
+    builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
+    planner = builder.AddNamedSystem("vfh_planner", VfhPlanner(settings.vfh, lidar_params, X_BL))
+    builder.Connect(lidar.GetOutputPort("scan"), planner.GetInputPort("scan"))
+    builder.Connect(tracker.GetOutputPort("target_estimate"),
+                    planner.GetInputPort("target_estimate"))
+    builder.Connect(odometry.GetOutputPort("pose_estimate"),
+                    planner.GetInputPort("pose_estimate"))
+
+    controller = builder.AddNamedSystem("follow_controller",
+                                        FollowController(settings.controller))
+    for name in ("target_range_bearing", "track_status"):
+        builder.Connect(tracker.GetOutputPort(name), controller.GetInputPort(name))
+    for name in ("steering_direction", "free_way", "speed_factor"):
+        builder.Connect(planner.GetOutputPort(name), controller.GetInputPort(name))
+    builder.Connect(tracker.GetOutputPort("target_estimate"),
+                    controller.GetInputPort("target_estimate"))
+    builder.Connect(odometry.GetOutputPort("pose_estimate"),
+                    controller.GetInputPort("pose_estimate"))
+    command = builder.AddNamedSystem("robot_drive", DiffDriveCommand(drive_params))
+    builder.Connect(controller.GetOutputPort("velocity_command"),
+                    command.GetInputPort("velocity_command"))
+    builder.Connect(command.GetOutputPort("desired_state"),
+                    plant.get_desired_state_input_port(instance))
+
+    log(detector.GetOutputPort("measurement"), "detector.measurement",
+        ("valid", "range_m", "bearing_rad", "stamp_s"))
+    log(tracker.GetOutputPort("target_estimate"), "tracker.estimate",
+        ("x_m", "y_m", "vx_mps", "vy_mps"))
+    log(tracker.GetOutputPort("track_status"), "tracker.status", ("status",))
+    log(tracker.GetOutputPort("target_range_bearing"), "tracker.range_bearing",
+        ("distance_m", "bearing_rad"))
+    from pydrake.systems.primitives import Multiplexer
+
+    steering = builder.AddNamedSystem("planner_mux", Multiplexer([1, 1, 1]))
+    for k, name in enumerate(("steering_direction", "free_way", "speed_factor")):
+        builder.Connect(planner.GetOutputPort(name), steering.get_input_port(k))
+    log(steering.get_output_port(), "planner.steering",
+        ("direction_rad", "free_way", "speed_factor"))
+    log(controller.GetOutputPort("velocity_command"), "controller.command",
+        ("v_mps", "omega_radps"))
+    return command
+
+
 def build(scene: Scene, *, asset_dir: Path, meshcat: Meshcat | None = None,
           log_period_s: float = 0.05, visual_period_s: float = 1.0 / 30.0) -> FollowDiagram:
     """Builds the diagram of ``scene``.
@@ -124,13 +204,16 @@ def build(scene: Scene, *, asset_dir: Path, meshcat: Meshcat | None = None,
         out.loggers[name] = (logger, tuple(fields))
 
     params = diff_drive_params(scene)
-    command = _add_drive(builder, world, world.robot, params)
     encoders = _wheel_angle_selector(builder, world, world.robot)
     odometry = builder.AddSystem(Odometry(OdometryParams(
         wheel_radius_m=ROBOT.wheel_radius_m, half_track_m=ROBOT.half_track_m,
         period_s=scene.time_step_s)))
     odometry.set_name("odometry")
     builder.Connect(encoders.get_output_port(), odometry.GetInputPort("wheel_angles"))
+    if world.robot.drive:
+        command = _add_drive(builder, world, world.robot, params)
+    else:
+        command = _add_follow_stages(builder, world, odometry, params, log)
     if world.leader is not None:
         _add_drive(builder, world, world.leader, params)
 
@@ -140,7 +223,11 @@ def build(scene: Scene, *, asset_dir: Path, meshcat: Meshcat | None = None,
         tracked.append(("leader", plant.GetBodyByName("chassis", world.leader.instance)))
     tracked += [(f"person.{p.spec.name}", plant.GetBodyByName(f"{p.spec.name}_body", p.instance))
                 for p in world.people]
-    truth = builder.AddSystem(PlanarPoseOfBodies([b for _, b in tracked], world.X_SW))
+    points = [None] * len(tracked)
+    if world.target_body is not None:
+        tracked.append(("target.marker", world.target_body))
+        points.append(world.p_target_marker)
+    truth = builder.AddSystem(PlanarPoseOfBodies([b for _, b in tracked], world.X_SW, points))
     truth.set_name("ground_truth")
     builder.Connect(plant.get_body_poses_output_port(), truth.GetInputPort("body_poses"))
     from pydrake.systems.primitives import Demultiplexer

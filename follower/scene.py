@@ -21,7 +21,13 @@ from pathlib import Path
 
 import yaml
 
+from follower.control.follow_controller import FollowParams
 from follower.errors import UserError
+from follower.estimation.target_tracker import TrackerParams
+from follower.perception.marker_detector_system import MarkerDetectorParams
+from follower.planning.vfh import VfhParams
+from follower.sensors.camera import CameraParams
+from follower.sensors.lidar import LidarParams
 from follower.world.marker import MarkerSpec
 
 RGBA = list[float]
@@ -170,6 +176,28 @@ class ObstacleSpec:
 
 
 @dataclass(kw_only=True)
+class FollowSettings:
+    """Parameters of the follow stages (used when ``robot.drive`` is empty).
+
+    Attributes:
+        camera: the robot's camera (standard: 512 x 512, 60 deg, 10 Hz).
+        detector: the marker detector; its ``marker`` and ``camera`` are filled in from the
+            scene's target marker and ``camera`` above.
+        tracker: the target tracker (Kalman filter and track management).
+        lidar: the 2D laser rangefinder; its ``seed`` is derived from the scene's seed.
+        vfh: the VFH+ obstacle-avoidance planner.
+        controller: the two PIDs and the search behaviour.
+    """
+
+    camera: CameraParams = field(default_factory=CameraParams)
+    detector: MarkerDetectorParams = field(default_factory=MarkerDetectorParams)
+    tracker: TrackerParams = field(default_factory=TrackerParams)
+    lidar: LidarParams = field(default_factory=LidarParams)
+    vfh: VfhParams = field(default_factory=VfhParams)
+    controller: FollowParams = field(default_factory=FollowParams)
+
+
+@dataclass(kw_only=True)
 class Scene:
     """A world to simulate.
 
@@ -180,6 +208,8 @@ class Scene:
         duration_s: default simulated time.
         time_step_s: plant discrete time step (standard: 0.01 s).
         robot: the following robot.
+        follow: parameters of the follow stages (camera, detector, tracker, lidar, VFH+,
+            controller), used when ``robot.drive`` is empty.
         target: the followed person (wears the target marker), or none.
         leader: the leader robot (the target in the robot-follows-robot experiment), or none.
         passers_by: other people (obstacles for the robot; may wear other markers).
@@ -192,6 +222,7 @@ class Scene:
     duration_s: float = 30.0
     time_step_s: float = 0.01
     robot: RobotSpec = field(default_factory=RobotSpec)
+    follow: FollowSettings = field(default_factory=FollowSettings)
     target: typing.Optional[PersonSpec] = None
     leader: typing.Optional[LeaderSpec] = None
     passers_by: list[PersonSpec] = field(default_factory=list)
@@ -247,6 +278,8 @@ def load_scene_text(text: str, *, filename: str = "<scene>", base_dir: Path | No
     _check_node(root, Scene, "", filename, lines)
     try:
         scene = yaml_load_typed(schema=Scene, data=text)
+    except ValueError as error:  # a dataclass's __post_init__ validation
+        raise UserError(f"{filename}: {str(error).splitlines()[0]}") from None
     except Exception as error:  # the schema check above should have caught it
         message = (str(error).strip().splitlines() or [type(error).__name__])[0]
         raise UserError(f"{filename}: {message}") from None
@@ -414,6 +447,14 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             positive(s, f"{here}.size_m[{j}]")
         xy(ob.xy_m, f"{here}.xy_m")
         rgba(ob.rgba, f"{here}.rgba")
+    for stage in ("camera", "detector", "tracker", "lidar", "vfh", "controller"):
+        try:
+            getattr(scene.follow, stage).validate()
+        except ValueError as error:
+            fail(f"follow.{stage}", str(error))
+    if not scene.robot.drive and scene.target_marker() is None:
+        fail("robot.drive", "with no scripted drive the robot follows a marker, but the scene "
+             "has neither a target with a marker nor a leader")
 
 
 def scene_to_yaml(scene: Scene) -> str:

@@ -123,6 +123,8 @@ class World:
     people: list[PersonHandles] = field(default_factory=list)
     obstacle_bodies: dict[str, object] = field(default_factory=dict)
     X_SW: RigidTransform = field(default_factory=RigidTransform)
+    target_body: object | None = None  # the body wearing the target marker
+    p_target_marker: np.ndarray | None = None  # the marker centre in that body [m]
 
     @property
     def target_person(self) -> PersonHandles | None:
@@ -259,9 +261,13 @@ def marker_pose_on_body(placement: str, x_surface_m: float, height_m: float) -> 
     return RigidTransform(R, [x_surface_m, 0.0, height_m])
 
 
+MARKER_STANDOFF_M = 0.005  # the marker quad floats this far off the torso surface [m]
+
+
 def add_marker_on_person(plant, body, person: PersonSpec, placement: MarkerPlacement,
                          asset_dir: Path):
-    X_PM = marker_pose_on_body(placement.placement, person.radius_m + 0.005, placement.height_m)
+    X_PM = marker_pose_on_body(placement.placement, person.radius_m + MARKER_STANDOFF_M,
+                               placement.height_m)
     return add_marker_visual(plant, body, X_PM, placement.marker, asset_dir,
                              f"{person.name}_marker")
 
@@ -305,6 +311,7 @@ def add_world(builder, scene: Scene, asset_dir: Path):
     robot = add_robot(plant, "robot", X_SW, wheel_damping_Nms=r.wheel_damping_Nms,
                       drive=r.drive)
     leader = None
+    target_body, p_target_marker = None, None
     if scene.leader is not None:
         ld = scene.leader
         X_S0 = xy_yaw_to_transform(ld.start_xy_m[0], ld.start_xy_m[1],
@@ -317,6 +324,7 @@ def add_world(builder, scene: Scene, asset_dir: Path):
         X_BM = RigidTransform(X_BM.rotation(), [0.10 - 0.025, 0.0, ld.marker.height_m])
         add_marker_visual(plant, chassis, X_BM, ld.marker.marker, asset_dir,
                           f"{ld.name}_marker")
+        target_body, p_target_marker = chassis, X_BM.translation()
 
     obstacle_bodies = {ob.name: add_obstacle(plant, ob) for ob in scene.obstacles}
     people_parts = [
@@ -349,8 +357,14 @@ def add_world(builder, scene: Scene, asset_dir: Path):
             instance_position_index(plant, handles.instance, j)
             for j in ("left_wheel_joint", "right_wheel_joint")
         )
+    if leader is None and scene.target is not None and scene.target.marker is not None:
+        target = scene.target
+        target_body = people_parts[0][2]
+        p_target_marker = marker_pose_on_body(target.marker.placement, target.radius_m + MARKER_STANDOFF_M,
+                                              target.marker.height_m).translation()
     return World(scene=scene, plant=plant, scene_graph=scene_graph, robot=robot, leader=leader,
-                 people=people, obstacle_bodies=obstacle_bodies, X_SW=X_SW)
+                 people=people, obstacle_bodies=obstacle_bodies, X_SW=X_SW,
+                 target_body=target_body, p_target_marker=p_target_marker)
 
 
 def instance_position_index(plant, instance, joint_name: str) -> int:

@@ -1,0 +1,117 @@
+"""The follow law (pure maths): two PIDs, the planner's direction, and a search when lost.
+
+Inputs per step: the tracker's distance d and bearing phi to the target (SPEC eqs. 3.20-3.21,
+bearing positive to the left), its status, and the VFH+ planner's steering direction, free-way
+flag and speed factor. With references d_ref = 1 m, phi_ref = 0::
+
+    e_d   = d - d_ref
+    e_phi = phi - phi_ref                      if the way to the target is free
+          = steering_direction                 otherwise (SPEC §4.2, last point)
+    v     = (v_ff + PID_d(e_d)) * speed_factor * max(0, cos e_phi),  clipped to [-v_back, v_max]
+    omega = PID_phi(e_phi)
+
+``v_ff`` (an addition to the thesis) is the tracked target's speed along the robot's heading,
+``max(0, v_target . (cos h, sin h))``: a PID alone follows a walking person with a steady
+lag of v / Kp, or needs an integral that winds up and overshoots when the person stops.
+
+``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
+would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
+LOST (SPEC §1.1 rule 2): stand and turn towards the side where the target was last seen at
+``search_omega_radps`` until the tracker re-acquires it. COASTING: follow the prediction.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+from follower.control.pid import PidGains, dead_band, pid_step
+
+# Track status values of follower.estimation.target_tracker.TrackStatus (kept numeric here
+# so the control stage does not import the estimation stage).
+WAITING, TRACKING, COASTING, LOST = 0, 1, 2, 3
+
+
+@dataclass(kw_only=True)
+class FollowParams:
+    """Parameters of :class:`FollowController`.
+
+    Attributes:
+        reference_distance_m: d_ref (thesis: 1 m).
+        reference_bearing_rad: phi_ref (thesis: 0).
+        distance_pid: forward speed from the distance error (output limit = top speed).
+        bearing_pid: angular speed from the bearing error.
+        max_reverse_mps: the robot backs off at most this fast when too close.
+        search_omega_radps: turn rate while the target is lost.
+        velocity_feedforward: add the target's estimated forward speed to the distance PID.
+        period_s: control period.
+    """
+
+    reference_distance_m: float = 1.0
+    reference_bearing_rad: float = 0.0
+    distance_pid: PidGains = field(default_factory=lambda: PidGains(
+        kp=1.0, ki=0.05, kd=0.05, dead_band=0.03, output_limit=2.5, anti_windup_ka=0.0))
+    bearing_pid: PidGains = field(default_factory=lambda: PidGains(
+        kp=2.5, ki=0.0, kd=0.05, dead_band=0.005, output_limit=2.5, anti_windup_ka=0.0))
+    max_reverse_mps: float = 0.3
+    search_omega_radps: float = 0.6
+    velocity_feedforward: bool = True
+    period_s: float = 0.05
+
+    def validate(self) -> None:
+        self.distance_pid.validate("FollowParams.distance_pid")
+        self.bearing_pid.validate("FollowParams.bearing_pid")
+        for name in ("reference_distance_m", "period_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"FollowParams.{name} must be > 0, got {value}")
+        for name in ("max_reverse_mps", "search_omega_radps"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
+
+
+@dataclass
+class FollowMemory:
+    """What the follow law carries from one step to the next."""
+
+    distance_integral: float = 0.0
+    distance_E: float = 0.0
+    bearing_integral: float = 0.0
+    bearing_E: float = 0.0
+    last_bearing_rad: float = 0.0
+    active: bool = False  # False: the next PID step starts without a derivative kick
+
+
+def follow_step(*, distance_m: float, bearing_rad: float, status: int,
+                steering_rad: float, free_way: bool, speed_factor: float,
+                memory: FollowMemory, params: FollowParams,
+                target_forward_speed_mps: float = 0.0) -> tuple[float, float, FollowMemory]:
+    """One step of the follow law. Returns (v [m/s], omega [rad/s], the new memory).
+
+    ``target_forward_speed_mps`` is the target's velocity along the robot's heading (used
+    when ``params.velocity_feedforward``; negative values count as 0).
+    """
+    dt = params.period_s
+    if status not in (TRACKING, COASTING) or not (math.isfinite(distance_m)
+                                                  and math.isfinite(bearing_rad)):
+        omega = 0.0
+        if status == LOST:
+            omega = math.copysign(params.search_omega_radps, memory.last_bearing_rad or 1.0)
+        return 0.0, omega, FollowMemory(last_bearing_rad=memory.last_bearing_rad)
+    e_d = distance_m - params.reference_distance_m
+    e_phi = bearing_rad - params.reference_bearing_rad
+    if not free_way and math.isfinite(steering_rad):
+        e_phi = steering_rad
+    previous_dE = memory.distance_E if memory.active else dead_band(e_d, params.distance_pid.dead_band)
+    previous_bE = memory.bearing_E if memory.active else dead_band(e_phi, params.bearing_pid.dead_band)
+    v, i_d, E_d = pid_step(e_d, memory.distance_integral, previous_dE, dt, params.distance_pid)
+    omega, i_b, E_b = pid_step(e_phi, memory.bearing_integral, previous_bE, dt,
+                               params.bearing_pid)
+    if params.velocity_feedforward and math.isfinite(target_forward_speed_mps):
+        v += max(0.0, target_forward_speed_mps)
+    factor = min(1.0, max(0.0, speed_factor if math.isfinite(speed_factor) else 0.0))
+    v *= factor * max(0.0, math.cos(e_phi))
+    v = min(params.distance_pid.output_limit, max(-params.max_reverse_mps, v))
+    memory = FollowMemory(distance_integral=i_d, distance_E=E_d, bearing_integral=i_b,
+                          bearing_E=E_b, last_bearing_rad=bearing_rad, active=True)
+    return v, omega, memory
+
