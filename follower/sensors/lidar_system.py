@@ -84,7 +84,8 @@ class Lidar2d(LeafSystem):
             scan lies in L's x-y plane, angle 0 along +x_L, positive to the left.
         params: :class:`~follower.sensors.lidar.LidarParams`.
         excluded_bodies: bodies whose collision geometries are not seen; None (the default)
-            excludes every body of ``body``'s model instance (the robot itself).
+            excludes every body of ``body``'s model instance (the robot itself), or nothing
+            when ``body`` is the world body (a fixed lidar).
         excluded_geometry_ids: further GeometryIds not to see.
 
     State and update: discrete state ``ranges`` (N), ``hit_geometry`` (N) and ``scan_count``
@@ -111,8 +112,10 @@ class Lidar2d(LeafSystem):
         self._angles = beam_angles(self._params)
 
         if excluded_bodies is None:
-            excluded_bodies = [plant.get_body(i)
-                               for i in plant.GetBodyIndices(body.model_instance())]
+            own = body.model_instance()
+            # A lidar fixed to the world must not exclude the world's geometry.
+            excluded_bodies = ([] if own == plant.world_body().model_instance()
+                               else [plant.get_body(i) for i in plant.GetBodyIndices(own)])
         excluded = set(excluded_geometry_ids)
         for excluded_body in excluded_bodies:
             excluded.update(plant.GetCollisionGeometriesForBody(excluded_body))

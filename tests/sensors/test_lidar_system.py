@@ -7,6 +7,7 @@ import pytest
 from pydrake.geometry import (
     Box,
     Capsule,
+    Convex,
     Cylinder,
     GeometryInstance,
     HalfSpace,
@@ -211,3 +212,42 @@ def test_bad_params_rejected():
         params = LidarParams()
         params.num_beams = -3
         build(params)
+
+
+def test_convex_mesh_is_seen_as_its_bounding_box(tmp_path):
+    obj = tmp_path / "cube.obj"
+    vertices = [(x, y, z) for x in (-0.3, 0.3) for y in (-0.2, 0.2) for z in (0.0, 1.0)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in vertices)
+                   + "".join("f " + " ".join(map(str, f)) + "\n" for f in faces))
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.01)
+    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform([2.0, 0.0, 0.0]),
+                                    Convex(str(obj)), "crate", FRICTION)
+    robot = plant.AddModelInstance("robot")
+    chassis = plant.AddRigidBody("chassis", robot,
+                                 SpatialInertia(5.0, np.zeros(3), UnitInertia.SolidBox(1, 1, 1)))
+    plant.Finalize()
+    dut = builder.AddSystem(Lidar2d(plant, scene_graph, chassis, RigidTransform([0, 0, 0.3]),
+                                    LidarParams(num_beams=4, range_noise_std_m=0.0)))
+    builder.Connect(scene_graph.get_query_output_port(), dut.GetInputPort("query_object"))
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    values = dut.EvalUniquePeriodicDiscreteUpdate(dut.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(values.get_vector(0).CopyToVector()[0], 2.0 - 0.3, rtol=1e-9)
+    assert [p.kind for p in dut.primitives()] == ["box"]
+
+
+def test_lidar_fixed_to_the_world_sees_the_world():
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.01)
+    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform([0.0, 2.0, 0.3]),
+                                    Sphere(0.5), "ball", FRICTION)
+    plant.Finalize()
+    dut = builder.AddSystem(Lidar2d(plant, scene_graph, plant.world_body(),
+                                    RigidTransform([0.0, 0.0, 0.3]),
+                                    LidarParams(num_beams=4, range_noise_std_m=0.0)))
+    builder.Connect(scene_graph.get_query_output_port(), dut.GetInputPort("query_object"))
+    context = builder.Build().CreateDefaultContext()
+    values = dut.EvalUniquePeriodicDiscreteUpdate(dut.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(values.get_vector(0).CopyToVector(), [10.0, 1.5, 10.0, 10.0])
