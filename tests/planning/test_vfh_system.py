@@ -4,12 +4,19 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.geometry import Box
 from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from follower.conventions import rotation_2d
 from follower.planning.vfh import VfhParams, scan_to_points, vfh_step
 from follower.planning.vfh_system import VfhPlanner
 from follower.sensors.lidar import LidarParams, Primitive, RayCaster, beam_angles, cast_scan
+from follower.sensors.lidar_system import Lidar2d
 
 LIDAR = LidarParams(range_noise_std_m=0.0)
 MOUNT = (0.15, 0.0, 0.0)
@@ -164,3 +171,39 @@ def test_previous_choice_is_the_target_bearing_on_a_free_way():
     assert free_way == 1.0
     previous = context.get_discrete_state(5).get_value()
     np.testing.assert_allclose(previous, [1.0, math.atan2(0.5, 2.0) + pose_W[2]])
+
+
+def test_wired_after_a_lidar_in_a_simulation_uses_the_fresh_scan():
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.01)
+    friction = CoulombFriction(0.5, 0.5)
+    for y in (-3.1, 4.1):
+        plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform([1.5, y, 0.5]),
+                                        Box(0.1, 6.0, 2.0), f"wall_{y}", friction)
+    robot = plant.AddModelInstance("robot")
+    chassis = plant.AddRigidBody("chassis", robot,
+                                 SpatialInertia(5.0, np.zeros(3), UnitInertia.SolidBox(1, 1, 1)))
+    plant.set_gravity_enabled(robot, False)
+    plant.Finalize()
+    X_BL = RigidTransform([MOUNT[0], MOUNT[1], 0.3])
+    lidar = builder.AddSystem(Lidar2d(plant, scene_graph, chassis, X_BL, LIDAR))
+    dut = builder.AddSystem(VfhPlanner(VfhParams(), LIDAR, X_BL))
+    builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
+    builder.Connect(lidar.GetOutputPort("scan"), dut.GetInputPort("scan"))
+    target = builder.AddSystem(ConstantVectorSource([4.0, 0.0, 0.0, 0.0]))
+    pose = builder.AddSystem(ConstantVectorSource([0.0, 0.0, 0.0]))
+    builder.Connect(target.get_output_port(), dut.GetInputPort("target_estimate"))
+    builder.Connect(pose.get_output_port(), dut.GetInputPort("pose_estimate"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.05)  # lidar scanned at 0, the planner updated at 0.01
+    context = simulator.get_context()
+    scan = lidar.GetOutputPort("scan").Eval(lidar.GetMyContextFromRoot(context))
+    assert np.any(scan < LIDAR.max_range_m)
+    expected = vfh_step(scan_to_points(scan, beam_angles(LIDAR), LIDAR.max_range_m, MOUNT),
+                        np.array([4.0, 0.0]), VfhParams())
+    dut_context = dut.GetMyContextFromRoot(context)
+    np.testing.assert_allclose(dut.GetOutputPort("steering_direction").Eval(dut_context),
+                               [expected.direction_rad])
+    assert dut.GetOutputPort("free_way").Eval(dut_context)[0] == 0.0
+    assert -0.1 + 0.3 <= 1.5 * math.tan(expected.direction_rad) <= 1.1 - 0.3
