@@ -7,8 +7,9 @@ the primitive shapes the scene is built from. A beam is the ray
 
 cast from the lidar mount frame ``L`` (origin ``o_W``, rotation ``R_WL``) at beam angle ``a``
 in the mount frame's x-y plane: ``a = 0`` along +x_L (forward), positive counter-clockwise
-(to the left), the bearing convention of :mod:`follower.conventions`. A level mount gives a
-horizontal scan at the mount height.
+(to the left), the bearing convention of :mod:`follower.conventions`. By default
+(``LidarParams.level_scan``) the mount frame is levelled first, keeping its origin and
+heading, so the scan is horizontal at the mount height whatever the chassis's tilt.
 
 Beam angles (:func:`beam_angles`)
 --------------------------------
@@ -46,6 +47,7 @@ SHAPE_DIMENSIONS = {"box": 3, "cylinder": 2, "sphere": 1, "capsule": 2, "ellipso
 """Number of dimensions each supported shape kind takes (see the module docstring)."""
 
 _TINY = 1e-12  # [1] direction components below this are treated as parallel to a face
+_UPRIGHT_TOLERANCE = 1e-12  # [1] 1 - |R_WG[2, 2]| below this: the shape stands upright
 
 
 @dataclass(kw_only=True)
@@ -65,6 +67,9 @@ class LidarParams:
         range_noise_std_m: standard deviation [m] of the zero-mean Gaussian noise added to
             every return (not to beams without a return); 0 disables noise.
         seed: seed of the range noise; the same seed gives the same scans.
+        level_scan: cast in the horizontal plane through the mount origin, along the mount's
+            heading only (a 2-D scanner that ignores the chassis's small pitch and roll, as
+            the thesis's scan); False follows the mount frame's tilt.
     """
 
     num_beams: int = 360
@@ -74,6 +79,7 @@ class LidarParams:
     rate_hz: float = 10.0
     range_noise_std_m: float = 0.01
     seed: int = 0
+    level_scan: bool = True
 
     def __post_init__(self):
         self.validate()
@@ -325,7 +331,7 @@ class RayCaster:
 
     def _cast_level(self, origin_W, directions_W, poses_W, t_all, done):
         """2-D cast against the upright primitives' cuts by the plane z = origin_W[2]."""
-        upright = np.abs(poses_W[:, 2, 2]) > 1.0 - _TINY
+        upright = np.abs(poses_W[:, 2, 2]) > 1.0 - _UPRIGHT_TOLERANCE
         dz = np.abs(origin_W[2] - poses_W[:, 2, 3])
         d2 = directions_W[:, :2]
         centres, radii, discs = [], [], []
@@ -377,12 +383,24 @@ class RayCaster:
                 t_all[index] = _first_hit(t_in, t_out)
 
 
+def level_pose(X_WL) -> np.ndarray:
+    """``X_WL`` (4x4) with its rotation replaced by the yaw about +z_W of its x axis."""
+    X = np.array(X_WL, dtype=float)
+    yaw = math.atan2(X[1, 0], X[0, 0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    X[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    return X
+
+
 def cast_scan(caster: RayCaster, X_WL, poses_W, params: LidarParams, angles=None):
     """A noise-free scan from mount pose ``X_WL`` (4x4): ``(ranges, hit_index)``.
 
-    Returns closer than ``params.min_range_m`` are dropped (range ``max_range_m``, index -1).
+    With ``params.level_scan`` the mount is levelled first (:func:`level_pose`). Returns
+    closer than ``params.min_range_m`` are dropped (range ``max_range_m``, index -1).
     """
     X_WL = np.asarray(X_WL, dtype=float)
+    if params.level_scan:
+        X_WL = level_pose(X_WL)
     if angles is None:
         angles = beam_angles(params)
     directions_W = beam_directions(angles) @ X_WL[:3, :3].T

@@ -81,7 +81,8 @@ class Lidar2d(LeafSystem):
         scene_graph: its SceneGraph (``query_object`` must be connected to its query output).
         body: the body carrying the lidar.
         X_BL: pose of the mount frame L in ``body``'s frame (RigidTransform or 4x4); the
-            scan lies in L's x-y plane, angle 0 along +x_L, positive to the left.
+            scan lies in L's x-y plane (levelled to the horizontal through L's origin with
+            ``params.level_scan``), angle 0 along +x_L, positive to the left.
         params: :class:`~follower.sensors.lidar.LidarParams`.
         excluded_bodies: bodies whose collision geometries are not seen; None (the default)
             excludes every body of ``body``'s model instance (the robot itself), or nothing

@@ -309,3 +309,19 @@ def test_level_fast_path_agrees_with_the_general_path():
         np.testing.assert_allclose(r_fast, r_slow, rtol=1e-9, atol=1e-9)
         np.testing.assert_array_equal(h_fast, h_slow)
         assert np.count_nonzero(h_fast >= 0) > 20
+
+
+def test_level_scan_ignores_mount_tilt_unless_asked():
+    wall = Primitive("box", (0.2, 20.0, 4.0))
+    poses = pose((3.1, 0.0, 2.0))[None]  # face at x = 3.0
+    pitch = 0.1  # nose down: rotation about y
+    X_WL = np.eye(4)
+    c, s = math.cos(pitch), math.sin(pitch)
+    X_WL[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+    X_WL[:3, 3] = (0.0, 0.0, 1.0)
+    params = LidarParams(num_beams=4)
+    level, _ = cast_scan(RayCaster([wall]), X_WL, poses, params)
+    np.testing.assert_allclose(level[0], 3.0, rtol=1e-12)
+    params.level_scan = False
+    tilted, _ = cast_scan(RayCaster([wall]), X_WL, poses, params)
+    np.testing.assert_allclose(tilted[0], 3.0 / math.cos(pitch), rtol=1e-12)
