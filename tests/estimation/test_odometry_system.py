@@ -1,7 +1,7 @@
 """Odometry LeafSystem: one step on a tiny context, then against ground truth in the plant.
 
 The plant tests are the wheel slip measurement of issue 2. Measured on this model (Drake
-1.51, lagged point contact, 0.01 s step, 20 ms samples), odometry (``arc``) vs truth:
+1.51, lagged point contact, 0.01 s step, 50 ms log samples), odometry (``arc``) vs truth:
 
 * straight, 4 s at 1.0 m/s (3.66 m): final position error 2.1 mm (0.058 % of the distance),
   heading error 0;
