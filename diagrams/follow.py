@@ -369,7 +369,9 @@ def simulate(scene: Scene, *, duration_s: float, asset_dir: Path,
     wall = time.perf_counter() - start
     sim_time = context.get_time()
     recording = collect_recording(follow, context)
-    metrics = compute_metrics(recording, sim_time_s=sim_time, wall_time_s=wall)
+    metrics = compute_metrics(
+        recording, sim_time_s=sim_time, wall_time_s=wall,
+        reference_distance_m=scene.follow.controller.reference_distance_m)
     if follow.visualizer is not None and record_html:
         follow.visualizer.StopRecording()
         follow.visualizer.PublishRecording()
@@ -474,7 +476,9 @@ def run(args) -> int:
     m = result.metrics
     print(f"{scene.name}: {result.sim_time_s:.1f} s simulated in {result.wall_time_s:.1f} s "
           f"({m['real_time_factor']:.1f}x real time)")
-    for key in ("odometry_error_m", "min_clearance_m", "collisions"):
+    for key in ("mean_distance_m", "rmse_distance_m", "mean_abs_bearing_rad",
+                "mean_estimate_error_m", "target_visible_fraction", "losses", "reacquired",
+                "odometry_error_m", "min_clearance_m", "collisions"):
         if key in m:
             print(f"  {key}: {m[key]:.4g}" if isinstance(m[key], float) else f"  {key}: {m[key]}")
     if record_dir is not None:

@@ -1,20 +1,18 @@
 # Open ground: the robot and one person wearing the target marker, who walks a straight line
-# and back. The smallest scene: for first runs, tests and tuning.
+# and then bends left. The smallest follow scene: for first runs, tests and tuning.
 name: empty
-description: One person with the target marker walking straight on open ground.
+description: One person with the target marker walking on open ground; the robot follows.
 seed: 0
 duration_s: 20.0
 time_step_s: 0.01
 
 robot:
-  drive:
-    - {duration_s: 1.0, v_mps: 0.0}
-    - {duration_s: 8.0, v_mps: 0.8}
+  start_xy_m: [0.0, 0.0]
 
 target:
   name: alice
   path:
-    waypoints_m: [[1.2, 0.0], [10.0, 0.0]]
+    waypoints_m: [[1.2, 0.0], [8.0, 0.0], [12.0, 3.0]]
     speed_mps: 0.8
     start_time_s: 1.0
   marker:

@@ -28,10 +28,11 @@ robot:
 target:
   name: alice
   path:
-    waypoints_m: [[1.3, 0.0], [5.5, 0.0], [6.0, -3.5], [8.0, -4.6], [9.0, -6.5],
+    waypoints_m: [[1.3, 0.0], [5.5, 0.0], [6.5, -3.0], [8.0, -4.6], [9.0, -6.5],
                   [6.0, -8.0], [3.0, -7.5]]
     speed_mps: 0.9
     start_time_s: 1.0
+    turn_time_s: 1.2
   marker:
     marker: {aruco_dictionary: DICT_4X4_50, aruco_id: 0, size_m: 0.10}
     placement: back
@@ -41,9 +42,9 @@ target:
 passers_by:
   - name: bob          # steps between the robot and the target on the first straight
     path:
-      waypoints_m: [[4.2, 3.5], [4.2, -3.5]]
-      speed_mps: 1.0
-      start_time_s: 2.0
+      waypoints_m: [[4.1, 3.5], [4.1, -3.5]]
+      speed_mps: 1.2
+      start_time_s: 1.6
     shirt_rgba: [0.85, 0.3, 0.55, 1.0]
   - name: carol        # walks up to the tree and stands there: the narrow gap
     path:

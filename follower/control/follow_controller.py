@@ -4,7 +4,9 @@ Inputs per step: the tracker's distance d and bearing phi to the target (SPEC eq
 bearing positive to the left), its status, and the VFH+ planner's steering direction, free-way
 flag and speed factor. With references d_ref = 1 m, phi_ref = 0::
 
-    e_d   = d - d_ref
+    e_d   = d - d_ref                          if the way to the target is free
+          = r - d_ref                          otherwise (r: straight-line range; going
+                                               round an obstacle, d can be ~0 or negative)
     e_phi = phi - phi_ref                      if the way to the target is free
           = steering_direction                 otherwise (SPEC §4.2, last point)
     v     = (v_ff + PID_d(e_d)) * speed_factor * max(0, cos e_phi),  clipped to [-v_back, v_max]
@@ -16,8 +18,10 @@ lag of v / Kp, or needs an integral that winds up and overshoots when the person
 
 ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
-LOST (SPEC §1.1 rule 2): stand and turn towards the side where the target was last seen at
-``search_omega_radps`` until the tracker re-acquires it. COASTING: follow the prediction.
+COASTING: follow the prediction. LOST (SPEC §1.1 rule 2): go to where the target was last
+estimated (the same law without feed-forward, at most ``search_speed_mps``); once within the
+reference distance of it, turn on the spot towards the side where it was last seen, at
+``search_omega_radps``, until the tracker re-acquires it.
 """
 
 import math
@@ -39,8 +43,10 @@ class FollowParams:
         reference_bearing_rad: phi_ref (thesis: 0).
         distance_pid: forward speed from the distance error (output limit = top speed).
         bearing_pid: angular speed from the bearing error.
-        max_reverse_mps: the robot backs off at most this fast when too close.
+        max_reverse_mps: the robot backs off at most this fast when too close (default 0:
+            it stops; backing up blind to the planner can hit what is behind).
         search_omega_radps: turn rate while the target is lost.
+        search_speed_mps: top speed while going to the last estimate of a lost target.
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         period_s: control period.
     """
@@ -50,9 +56,10 @@ class FollowParams:
     distance_pid: PidGains = field(default_factory=lambda: PidGains(
         kp=1.0, ki=0.05, kd=0.05, dead_band=0.03, output_limit=2.5, anti_windup_ka=0.0))
     bearing_pid: PidGains = field(default_factory=lambda: PidGains(
-        kp=2.5, ki=0.0, kd=0.05, dead_band=0.005, output_limit=2.5, anti_windup_ka=0.0))
-    max_reverse_mps: float = 0.3
+        kp=2.0, ki=0.0, kd=0.05, dead_band=0.005, output_limit=1.2, anti_windup_ka=0.0))
+    max_reverse_mps: float = 0.0
     search_omega_radps: float = 0.6
+    search_speed_mps: float = 0.5
     velocity_feedforward: bool = True
     period_s: float = 0.05
 
@@ -63,7 +70,7 @@ class FollowParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"FollowParams.{name} must be > 0, got {value}")
-        for name in ("max_reverse_mps", "search_omega_radps"):
+        for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -84,15 +91,19 @@ class FollowMemory:
 def follow_step(*, distance_m: float, bearing_rad: float, status: int,
                 steering_rad: float, free_way: bool, speed_factor: float,
                 memory: FollowMemory, params: FollowParams,
-                target_forward_speed_mps: float = 0.0) -> tuple[float, float, FollowMemory]:
+                target_forward_speed_mps: float = 0.0,
+                range_m: float | None = None) -> tuple[float, float, FollowMemory]:
     """One step of the follow law. Returns (v [m/s], omega [rad/s], the new memory).
 
     ``target_forward_speed_mps`` is the target's velocity along the robot's heading (used
-    when ``params.velocity_feedforward``; negative values count as 0).
+    when ``params.velocity_feedforward``; negative values count as 0). ``range_m`` is the
+    straight-line distance to the target (default: ``distance_m``), used instead of the
+    forward distance while the planner steers round an obstacle.
     """
     dt = params.period_s
-    if status not in (TRACKING, COASTING) or not (math.isfinite(distance_m)
-                                                  and math.isfinite(bearing_rad)):
+    finite = math.isfinite(distance_m) and math.isfinite(bearing_rad)
+    searching = status == LOST and finite and distance_m > params.reference_distance_m
+    if status not in (TRACKING, COASTING) and not searching or not finite:
         omega = 0.0
         if status == LOST:
             omega = math.copysign(params.search_omega_radps, memory.last_bearing_rad or 1.0)
@@ -101,13 +112,18 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     e_phi = bearing_rad - params.reference_bearing_rad
     if not free_way and math.isfinite(steering_rad):
         e_phi = steering_rad
+        if range_m is not None and math.isfinite(range_m):
+            e_d = range_m - params.reference_distance_m
     previous_dE = memory.distance_E if memory.active else dead_band(e_d, params.distance_pid.dead_band)
     previous_bE = memory.bearing_E if memory.active else dead_band(e_phi, params.bearing_pid.dead_band)
     v, i_d, E_d = pid_step(e_d, memory.distance_integral, previous_dE, dt, params.distance_pid)
     omega, i_b, E_b = pid_step(e_phi, memory.bearing_integral, previous_bE, dt,
                                params.bearing_pid)
-    if params.velocity_feedforward and math.isfinite(target_forward_speed_mps):
+    if params.velocity_feedforward and math.isfinite(target_forward_speed_mps) \
+            and not searching:
         v += max(0.0, target_forward_speed_mps)
+    if searching:
+        v = min(v, params.search_speed_mps)
     factor = min(1.0, max(0.0, speed_factor if math.isfinite(speed_factor) else 0.0))
     v *= factor * max(0.0, math.cos(e_phi))
     v = min(params.distance_pid.output_limit, max(-params.max_reverse_mps, v))

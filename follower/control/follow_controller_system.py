@@ -64,10 +64,12 @@ class FollowController(LeafSystem):
         memory = FollowMemory(distance_integral=m[0], distance_E=m[1], bearing_integral=m[2],
                               bearing_E=m[3], last_bearing_rad=m[4], active=bool(m[5]))
         target = self._target.Eval(context)
-        heading = self._pose.Eval(context)[2]
+        pose = self._pose.Eval(context)
+        heading = pose[2]
         forward = float(target[2] * np.cos(heading) + target[3] * np.sin(heading))
+        range_m = float(np.hypot(target[0] - pose[0], target[1] - pose[1]))
         v, omega, memory = follow_step(
-            target_forward_speed_mps=forward, distance_m=float(d), bearing_rad=float(phi),
+            target_forward_speed_mps=forward, range_m=range_m, distance_m=float(d), bearing_rad=float(phi),
             status=int(round(self._status.Eval(context)[0])),
             steering_rad=float(self._steering.Eval(context)[0]),
             free_way=bool(self._free_way.Eval(context)[0] > 0.5),
