@@ -161,8 +161,10 @@ def test_robot_stops_when_the_script_ends(tmp_path):
     "robot's grip (mu = 1, frictionless caster) holds only ~5.5 m/s^2: at (2.5, 3.0) the robot "
     "spins out at ~14 rad/s with v ~ 0; DiffDriveCommand needs a lateral-acceleration limit"))
 def test_robot_does_not_spin_out_at_the_default_limits(tmp_path):
+    # Full speed and full turn rate asked together: whatever the limiter lets through, the
+    # body must follow it (grip kept), and never turn faster than max_omega_radps.
     t, applied, v, omega, _ = drive_robot([(4.0, 2.5, 3.0)], 4.0, tmp_path)
     steady = t > 3.0
-    np.testing.assert_allclose(applied[steady], np.tile([2.5, 3.0], (steady.sum(), 1)))
-    np.testing.assert_allclose(v[steady], 2.5, rtol=0.02)
-    np.testing.assert_allclose(omega[steady], 3.0, rtol=0.02)
+    np.testing.assert_allclose(v[steady], applied[steady, 0], rtol=0.02)
+    np.testing.assert_allclose(omega[steady], applied[steady, 1], rtol=0.02)
+    assert np.max(np.abs(omega)) <= 3.0 * 1.01
