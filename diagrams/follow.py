@@ -81,7 +81,7 @@ def diff_drive_params(scene: Scene) -> DiffDriveParams:
         wheel_radius_m=ROBOT.wheel_radius_m, half_track_m=ROBOT.half_track_m,
         max_speed_mps=r.max_speed_mps, max_omega_radps=r.max_omega_radps,
         max_accel_mps2=r.max_accel_mps2, max_angular_accel_radps2=r.max_angular_accel_radps2,
-        period_s=scene.time_step_s)
+        max_lateral_accel_mps2=r.max_lateral_accel_mps2, period_s=scene.time_step_s)
 
 
 def _add_drive(builder, world: World, handles: RobotHandles, params: DiffDriveParams):
@@ -210,10 +210,10 @@ def build(scene: Scene, *, asset_dir: Path, meshcat: Meshcat | None = None,
         period_s=scene.time_step_s)))
     odometry.set_name("odometry")
     builder.Connect(encoders.get_output_port(), odometry.GetInputPort("wheel_angles"))
-    if world.robot.drive:
-        command = _add_drive(builder, world, world.robot, params)
-    else:
+    if scene.follows():
         command = _add_follow_stages(builder, world, odometry, params, log)
+    else:
+        command = _add_drive(builder, world, world.robot, params)
     if world.leader is not None:
         _add_drive(builder, world, world.leader, params)
 
@@ -385,11 +385,18 @@ def simulate(scene: Scene, *, duration_s: float, asset_dir: Path,
 
 
 def versions() -> dict:
-    import cv2
-    import pydrake
+    from importlib.metadata import PackageNotFoundError, version
 
-    return {"python": platform.python_version(), "drake": getattr(pydrake, "__version__", "?"),
-            "numpy": np.__version__, "opencv": cv2.__version__}
+    import cv2
+
+    def dist(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "unknown"
+
+    return {"python": platform.python_version(), "drake": dist("drake"),
+            "numpy": np.__version__, "opencv": cv2.__version__, "follower": dist("follower")}
 
 
 def write_outputs(result: RunResult, scene: Scene, scene_path: Path, seed: int,

@@ -54,6 +54,7 @@ class RobotSpec:
         max_omega_radps: top angular speed.
         max_accel_mps2: forward acceleration limit (step commands make the wheels slip).
         max_angular_accel_radps2: angular acceleration limit.
+        max_lateral_accel_mps2: limit on |v omega| (the tyres' grip; beyond it, it spins out).
         wheel_damping_Nms: PD actuator velocity gain of the wheel joints [N m s / rad].
     """
 
@@ -64,6 +65,7 @@ class RobotSpec:
     max_omega_radps: float = 3.0
     max_accel_mps2: float = 1.5
     max_angular_accel_radps2: float = 6.0
+    max_lateral_accel_mps2: float = 3.0
     wheel_damping_Nms: float = 50.0
 
 
@@ -209,7 +211,8 @@ class Scene:
         time_step_s: plant discrete time step (standard: 0.01 s).
         robot: the following robot.
         follow: parameters of the follow stages (camera, detector, tracker, lidar, VFH+,
-            controller), used when ``robot.drive`` is empty.
+            controller), used when ``robot.drive`` is empty and there is a target marker
+            (:meth:`follows`).
         target: the followed person (wears the target marker), or none.
         leader: the leader robot (the target in the robot-follows-robot experiment), or none.
         passers_by: other people (obstacles for the robot; may wear other markers).
@@ -231,6 +234,13 @@ class Scene:
     def people(self) -> list[PersonSpec]:
         """The target (if any) then the passers-by."""
         return ([self.target] if self.target is not None else []) + list(self.passers_by)
+
+    def follows(self) -> bool:
+        """True if the robot runs the follow stages: no scripted drive and a marker to follow.
+
+        Otherwise it drives ``robot.drive`` (an empty script: it stands still).
+        """
+        return not self.robot.drive and self.target_marker() is not None
 
     def target_marker(self) -> MarkerPlacement | None:
         """The marker the robot follows: the leader's, else the target person's."""
@@ -272,8 +282,9 @@ def load_scene_text(text: str, *, filename: str = "<scene>", base_dir: Path | No
         line = mark.line + 1 if mark is not None else None
         problem = getattr(error, "problem", None) or str(error).splitlines()[0]
         raise UserError(f"{_where(filename, line)}: YAML syntax error: {problem}") from None
-    if root is None:
-        root = yaml.compose("{}", Loader=yaml.SafeLoader)
+    if root is None:  # an empty file is the default scene
+        text = "{}"
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
     lines: dict[str, int] = {}
     _check_node(root, Scene, "", filename, lines)
     try:
@@ -321,6 +332,12 @@ def _check_node(node, schema, path: str, filename: str, lines: dict[str, int]) -
         hints = typing.get_type_hints(schema)
         for key_node, value_node in node.value:
             key = key_node.value
+            if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *anchor` (scene variants)
+                merged = value_node.value if isinstance(value_node, yaml.SequenceNode) \
+                    else [value_node]
+                for m in merged:
+                    _check_node(m, schema, path, filename, lines)
+                continue
             child = f"{path}.{key}" if path else key
             lines[child] = key_node.start_mark.line + 1
             if key not in fields:
@@ -394,6 +411,8 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             fail(f"{field_path}.path.waypoints_m", "a path needs at least 2 points")
         for i, w in enumerate(p.path.waypoints_m):
             xy(w, f"{field_path}.path.waypoints_m[{i}]")
+        if len({tuple(w) for w in p.path.waypoints_m}) < 2:
+            fail(f"{field_path}.path.waypoints_m", "a path needs at least 2 distinct points")
         positive(p.path.speed_mps, f"{field_path}.path.speed_mps")
         if p.path.start_time_s < 0 or p.path.turn_time_s < 0:
             fail(f"{field_path}.path", "start_time_s and turn_time_s must be >= 0")
@@ -411,7 +430,7 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
     xy(r.start_xy_m, "robot.start_xy_m")
     drive(r.drive, "robot.drive")
     for name in ("max_speed_mps", "max_omega_radps", "max_accel_mps2",
-                 "max_angular_accel_radps2", "wheel_damping_Nms"):
+                 "max_angular_accel_radps2", "max_lateral_accel_mps2", "wheel_damping_Nms"):
         positive(getattr(r, name), f"robot.{name}")
     names: set[str] = {"robot"}
 
@@ -452,9 +471,6 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             getattr(scene.follow, stage).validate()
         except ValueError as error:
             fail(f"follow.{stage}", str(error))
-    if not scene.robot.drive and scene.target_marker() is None:
-        fail("robot.drive", "with no scripted drive the robot follows a marker, but the scene "
-             "has neither a target with a marker nor a leader")
 
 
 def scene_to_yaml(scene: Scene) -> str:

@@ -6,8 +6,9 @@ Wheel speeds from body velocity (and back), for wheel radius ``r_k`` and half tr
     omega_L = (v - omega * r_r) / r_k        v     = r_k (omega_R + omega_L) / 2
     omega_R = (v + omega * r_r) / r_k        omega = r_k (omega_R - omega_L) / (2 r_r)
 
-Commands are saturated (|v| <= v_max, |omega| <= omega_max) and rate limited
-(|dv/dt| <= a_max, |domega/dt| <= alpha_max): step changes in command make real wheels slip.
+Commands are saturated (|v| <= v_max, |omega| <= omega_max, and |v omega| <= a_lat: the
+centripetal acceleration the tyres can hold) and rate limited (|dv/dt| <= a_max,
+|domega/dt| <= alpha_max): step changes in command make real wheels slip.
 """
 
 from dataclasses import dataclass
@@ -26,6 +27,8 @@ class DiffDriveParams:
         max_omega_radps: top angular speed.
         max_accel_mps2: forward acceleration limit.
         max_angular_accel_radps2: angular acceleration limit.
+        max_lateral_accel_mps2: limit on |v omega|, the centripetal acceleration (friction 1
+            holds ~5.5 m/s^2 on this robot; beyond it the robot spins out).
         period_s: update period of the rate limiter (the plant step).
     """
 
@@ -35,11 +38,13 @@ class DiffDriveParams:
     max_omega_radps: float = 3.0
     max_accel_mps2: float = 1.5
     max_angular_accel_radps2: float = 6.0
+    max_lateral_accel_mps2: float = 3.0
     period_s: float = 0.01
 
     def validate(self) -> None:
         for name in ("wheel_radius_m", "half_track_m", "max_speed_mps", "max_omega_radps",
-                     "max_accel_mps2", "max_angular_accel_radps2", "period_s"):
+                     "max_accel_mps2", "max_angular_accel_radps2", "max_lateral_accel_mps2",
+                     "period_s"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"DiffDriveParams.{name} must be > 0, got {value}")
@@ -69,7 +74,10 @@ def limit_command(command, previous, params: DiffDriveParams) -> np.ndarray:
     target = np.asarray(command, dtype=float).copy()
     target[~np.isfinite(target)] = 0.0
     target[0] = np.clip(target[0], -params.max_speed_mps, params.max_speed_mps)
-    target[1] = np.clip(target[1], -params.max_omega_radps, params.max_omega_radps)
+    omega_max = params.max_omega_radps
+    if abs(target[0]) > 1e-9:
+        omega_max = min(omega_max, params.max_lateral_accel_mps2 / abs(target[0]))
+    target[1] = np.clip(target[1], -omega_max, omega_max)
     step = np.array([params.max_accel_mps2, params.max_angular_accel_radps2]) * params.period_s
     previous = np.asarray(previous, dtype=float)
     return previous + np.clip(target - previous, -step, step)

@@ -12,16 +12,16 @@ def drive_knots(segments) -> tuple[np.ndarray, np.ndarray]:
 
     Returns:
         (t, u) for ``PiecewisePolynomial.ZeroOrderHold``: value ``u[:, k]`` holds on
-        [t[k], t[k+1]); the last knot is (0, 0): the robot stops when the script ends.
+        [t[k], t[k+1]); after the script a (0, 0) segment of 1 s: the robot stops when the
+        script ends (a ZOH trajectory holds its last *segment* beyond its end, so the stop
+        needs a segment of its own, not just a final knot).
     """
     times, values = [0.0], []
     for seg in segments:
         values.append((seg.v_mps, seg.omega_radps))
         times.append(times[-1] + seg.duration_s)
-    values.append((0.0, 0.0))
-    if len(times) == 1:  # no script: stand still; ZOH needs two knots
-        times.append(1.0)
-        values.append((0.0, 0.0))
+    values += [(0.0, 0.0), (0.0, 0.0)]
+    times.append(times[-1] + 1.0)
     return np.asarray(times), np.asarray(values, dtype=float).T
 
 
