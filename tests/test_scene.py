@@ -180,28 +180,18 @@ def test_yaml_aliases_share_values():
     assert [dataclasses.astuple(s) for s in scene.robot.drive] == [(2.0, 0.5, 0.0)] * 2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "limitation: YAML merge keys (<<: *anchor) are rejected as an unknown field '<<' by the "
-    "schema check, though yaml_load_typed supports them and STYLE.md wants scene variants "
-    "to share anchors"))
 def test_yaml_merge_keys_make_variants():
     scene = load_scene_text("robot:\n  drive:\n    - &go {duration_s: 2.0, v_mps: 0.5}\n"
                             "    - <<: *go\n      v_mps: 0.7\n", filename="s.yaml")
     assert [s.v_mps for s in scene.robot.drive] == [0.5, 0.7]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: an empty scene file gives 'expected str, bytes or os.PathLike object, not "
-    "NoneType' (yaml_load_typed on an empty document) instead of the default scene"))
 def test_empty_scene_file_is_the_default_scene(tmp_path):
     path = tmp_path / "blank.yaml"
     path.write_text("")
     assert load_scene(path).robot == Scene().robot
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: a path whose points are all the same ([[0, 0], [0, 0]]) passes the scene check "
-    "(len >= 2) and then raises ValueError in walk_knots at build time (a traceback)"))
 def test_path_with_repeated_point_is_a_one_point_path():
     with pytest.raises(UserError, match="passers_by.0..path.waypoints_m"):
         load_scene_text("passers_by:\n  - name: p\n    path: {waypoints_m: [[0, 0], [0, 0]]}\n",

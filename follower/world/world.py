@@ -297,6 +297,11 @@ def add_world(builder, scene: Scene, asset_dir: Path):
 
     Returns:
         :class:`World` (the plant is finalized; people's sources are connected).
+
+    The caller must connect every robot instance's ``desired_state`` input (e.g. from a
+    :class:`~follower.control.diff_drive_system.DiffDriveCommand`) before simulating: Drake
+    1.51 aborts the process (a DRAKE_DEMAND in its SAP solver) when some PD-controlled
+    actuators have a desired state and others do not.
     """
     asset_dir = Path(asset_dir)
     asset_dir.mkdir(parents=True, exist_ok=True)
@@ -338,11 +343,12 @@ def add_world(builder, scene: Scene, asset_dir: Path):
                     for gid in plant.GetCollisionGeometriesForBody(body)]
     person_ids = [gid for _, _, torso, _ in people_parts
                   for gid in plant.GetCollisionGeometriesForBody(torso)]
+    manager = scene_graph.collision_filter_manager()
     if person_ids and obstacle_ids:
-        scene_graph.collision_filter_manager().Apply(
-            CollisionFilterDeclaration().ExcludeBetween(GeometrySet(person_ids),
-                                                        GeometrySet(obstacle_ids))
-        )
+        manager.Apply(CollisionFilterDeclaration().ExcludeBetween(GeometrySet(person_ids),
+                                                                  GeometrySet(obstacle_ids)))
+    if len(person_ids) > 1:  # and through each other (the thesis's target walked through)
+        manager.Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(person_ids)))
 
     people = []
     for spec, instance, _torso, trajectory in people_parts:

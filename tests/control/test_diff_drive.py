@@ -36,7 +36,7 @@ def test_round_trip_body_to_wheels_to_body():
 
 
 def test_saturation_applies_before_the_rate_limit():
-    p = DiffDriveParams()
+    p = DiffDriveParams(max_lateral_accel_mps2=100.0)  # the |v omega| limit is tested apart
     at_top = np.array([p.max_speed_mps, -p.max_omega_radps])
     np.testing.assert_allclose(limit_command([10.0, -10.0], at_top, p), at_top)
     np.testing.assert_allclose(limit_command([-10.0, 10.0], -at_top, p), -at_top)
@@ -104,3 +104,17 @@ def test_defaults_are_the_thesis_top_speed_and_load_from_yaml():
     assert DiffDriveParams().max_speed_mps == 2.5
     p = yaml_load_typed(schema=DiffDriveParams, data="max_speed_mps: 1.2\nperiod_s: 0.02\n")
     assert p == DiffDriveParams(max_speed_mps=1.2, period_s=0.02)
+
+
+def test_lateral_acceleration_limits_omega_at_speed():
+    p = DiffDriveParams(max_lateral_accel_mps2=3.0)
+    u = np.zeros(2)
+    for _ in range(1000):
+        u = limit_command([2.5, 3.0], u, p)
+    np.testing.assert_allclose(u, [2.5, 3.0 / 2.5], rtol=1e-12)
+    assert abs(u[0] * u[1]) <= p.max_lateral_accel_mps2 + 1e-12
+    # Turning on the spot is not limited by it.
+    u = np.zeros(2)
+    for _ in range(1000):
+        u = limit_command([0.0, 3.0], u, p)
+    np.testing.assert_allclose(u, [0.0, 3.0])

@@ -145,10 +145,6 @@ def test_speed_angular_speed_and_acceleration_limits_hold_in_the_plant(tmp_path)
     assert np.max(np.abs(np.diff(omega) / dt)) <= 4.0 * 1.03
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: scripted_drive.drive_knots + PiecewisePolynomial.ZeroOrderHold hold the LAST "
-    "segment's (v, omega) forever (ZOH ignores the final (0, 0) knot), so the robot never "
-    "stops when its script ends"))
 def test_robot_stops_when_the_script_ends(tmp_path):
     t, applied, v, _, _ = drive_robot([(1.0, 0.6, 0.0)], 2.5, tmp_path)
     after = t > 2.0  # script ends at 1 s; the ramp down takes 0.4 s
@@ -156,10 +152,6 @@ def test_robot_stops_when_the_script_ends(tmp_path):
     np.testing.assert_allclose(v[after], 0.0, atol=1e-3)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug/risk: the default limits (2.5 m/s, 3 rad/s) allow v * omega up to 7.5 m/s^2, but the "
-    "robot's grip (mu = 1, frictionless caster) holds only ~5.5 m/s^2: at (2.5, 3.0) the robot "
-    "spins out at ~14 rad/s with v ~ 0; DiffDriveCommand needs a lateral-acceleration limit"))
 def test_robot_does_not_spin_out_at_the_default_limits(tmp_path):
     # Full speed and full turn rate asked together: whatever the limiter lets through, the
     # body must follow it (grip kept), and never turn faster than max_omega_radps.

@@ -117,9 +117,6 @@ def test_missing_scene_file_exits_2(tmp_path, capfd):
     expect_user_error(capfd, [tmp_path / "nope.yaml"], "nope.yaml", tmp_path / "rec")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: a path whose points are all equal passes load_scene, then walk_knots raises "
-    "ValueError while building: a traceback and exit 1 instead of exit 2 and one line"))
 def test_repeated_waypoints_exit_2(tmp_path, capfd):
     path = tmp_path / "same.yaml"
     path.write_text("passers_by:\n  - name: p\n    path: {waypoints_m: [[1, 0], [1, 0]]}\n")
@@ -217,9 +214,6 @@ def test_an_exception_mid_run_keeps_the_recording_and_propagates(tmp_path, monke
     check_recording(out / "recording.npz", scene, 0.5)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: meta.json versions.drake is '?' (pydrake has no __version__); use "
-    "importlib.metadata.version('drake')"))
 def test_meta_records_the_drake_version(park_run):
     meta = json.loads((park_run / "rec" / "meta.json").read_text())
     assert meta["versions"]["drake"] == importlib.metadata.version("drake")
