@@ -1,0 +1,274 @@
+"""The follow law (pure): references, bearing sign, blocked way, feed-forward, search, NaNs."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from pydrake.common.yaml import yaml_load_typed
+
+from follower.control.follow_controller import (
+    COASTING,
+    LOST,
+    TRACKING,
+    WAITING,
+    FollowMemory,
+    FollowParams,
+    follow_step,
+)
+from follower.control.pid import PidGains
+
+P = FollowParams()
+KP_D, E0_D = P.distance_pid.kp, P.distance_pid.dead_band
+KP_B, E0_B = P.bearing_pid.kp, P.bearing_pid.dead_band
+
+
+def step(*, d=1.0, phi=0.0, status=TRACKING, steering=0.0, free_way=True, speed_factor=1.0,
+         memory=None, params=P, forward=0.0, range_m=None):
+    return follow_step(distance_m=d, bearing_rad=phi, status=status, steering_rad=steering,
+                       free_way=free_way, speed_factor=speed_factor,
+                       memory=memory if memory is not None else FollowMemory(), params=params,
+                       target_forward_speed_mps=forward, range_m=range_m)
+
+
+def test_default_parameters_are_the_thesis_references():
+    assert P.reference_distance_m == 1.0 and P.reference_bearing_rad == 0.0
+    assert P.distance_pid.output_limit == 2.5  # top forward speed (standard conditions)
+    P.validate()
+
+
+def test_at_the_reference_with_a_still_target_it_stands_still():
+    memory = FollowMemory()
+    for _ in range(10):
+        v, omega, memory = step(d=1.0, phi=0.0, memory=memory)
+        assert (v, omega) == (0.0, 0.0)
+    assert memory.active and memory.distance_integral == 0.0 and memory.bearing_integral == 0.0
+
+
+def test_inside_the_dead_bands_it_stands_still():
+    v, omega, _ = step(d=1.0 + 0.9 * E0_D, phi=-0.9 * E0_B)
+    assert (v, omega) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("phi", [0.05, 0.3, 1.0])
+def test_bearing_sign_target_to_the_left_turns_left(phi):
+    _, omega_left, _ = step(phi=phi)
+    _, omega_right, _ = step(phi=-phi)
+    assert omega_left > 0 > omega_right
+    # First step: no derivative kick, no integral yet -> omega = Kp (phi - e0), clipped.
+    expected = min(P.bearing_pid.output_limit, KP_B * (phi - E0_B))
+    np.testing.assert_allclose([omega_left, omega_right], [expected, -expected])
+
+
+@pytest.mark.parametrize("d", [1.2, 2.0, 5.0])
+def test_too_far_drives_forward_by_the_closed_form(d):
+    v, omega, _ = step(d=d)
+    assert v > 0 and omega == 0.0
+    np.testing.assert_allclose(v, min(P.distance_pid.output_limit, KP_D * (d - 1.0 - E0_D)))
+
+
+def test_too_close_stops_or_backs_off_at_most_max_reverse():
+    v, _, _ = step(d=0.5)
+    assert v == 0.0  # default max_reverse_mps = 0
+    params = FollowParams(max_reverse_mps=0.3)
+    v, _, _ = step(d=0.8, params=params)
+    np.testing.assert_allclose(v, KP_D * (0.8 - 1.0 + E0_D))
+    v, _, _ = step(d=0.1, params=params)
+    assert v == -0.3
+
+
+def test_second_step_adds_integral_and_derivative():
+    g = P.distance_pid
+    _, _, memory = step(d=2.0)
+    v, _, memory2 = step(d=2.5, memory=memory)
+    E1, E2 = 1.0 - E0_D, 1.5 - E0_D
+    expected = g.kp * E2 + g.ki * E1 * P.period_s + g.kd * (E2 - E1) / P.period_s
+    np.testing.assert_allclose(v, expected)
+    np.testing.assert_allclose(memory2.distance_integral, (E1 + E2) * P.period_s)
+    np.testing.assert_allclose(memory2.distance_E, E2)
+
+
+def test_turning_far_off_the_heading_slows_the_robot():
+    v0, _, _ = step(d=2.0, phi=0.0)
+    v1, _, _ = step(d=2.0, phi=1.0)
+    v2, _, _ = step(d=2.0, phi=2.0)
+    np.testing.assert_allclose(v1, v0 * math.cos(1.0))
+    assert v2 == 0.0  # target behind the robot's side: turn first
+
+
+def test_coasting_follows_the_prediction_like_tracking():
+    for d, phi in [(2.0, 0.3), (0.7, -0.2)]:
+        tracking = step(d=d, phi=phi, status=TRACKING)
+        coasting = step(d=d, phi=phi, status=COASTING)
+        assert tracking[:2] == coasting[:2]
+
+
+def test_blocked_way_steers_by_the_planner_and_uses_the_straight_line_range():
+    # Target dead ahead behind an obstacle; the planner says go 0.4 rad left. The forward
+    # distance d is ~0 while going round, the straight-line range is 2 m.
+    v, omega, _ = step(d=0.05, phi=0.0, free_way=False, steering=0.4, range_m=2.0)
+    np.testing.assert_allclose(omega, KP_B * (0.4 - E0_B))
+    np.testing.assert_allclose(v, KP_D * (2.0 - 1.0 - E0_D) * math.cos(0.4))
+    # Steering to the right while the target is to the left: the planner wins.
+    _, omega, _ = step(d=2.0, phi=0.3, free_way=False, steering=-0.5, range_m=2.0)
+    assert omega < 0
+    # A free way ignores the steering direction and the range.
+    v, omega, _ = step(d=2.0, phi=0.3, free_way=True, steering=-0.5, range_m=9.0)
+    np.testing.assert_allclose(omega, KP_B * (0.3 - E0_B))
+    np.testing.assert_allclose(v, KP_D * (2.0 - 1.0 - E0_D) * math.cos(0.3))
+
+
+def test_blocked_way_without_a_range_uses_d_and_without_steering_uses_phi():
+    v, omega, _ = step(d=2.0, phi=0.2, free_way=False, steering=0.4, range_m=None)
+    np.testing.assert_allclose(v, KP_D * (1.0 - E0_D) * math.cos(0.4))
+    v, omega, _ = step(d=2.0, phi=0.2, free_way=False, steering=math.nan, range_m=3.0)
+    np.testing.assert_allclose(omega, KP_B * (0.2 - E0_B))
+
+
+@pytest.mark.parametrize("factor, scale", [(0.5, 0.5), (0.0, 0.0), (1.0, 1.0), (1.7, 1.0),
+                                           (-0.5, 0.0), (math.nan, 0.0)])
+def test_speed_factor_scales_v_within_0_1(factor, scale):
+    v_full, omega_full, _ = step(d=2.0, phi=0.1)
+    v, omega, _ = step(d=2.0, phi=0.1, speed_factor=factor)
+    np.testing.assert_allclose(v, scale * v_full)
+    assert omega == omega_full  # turning is not slowed
+
+
+def test_feed_forward_adds_the_targets_forward_speed():
+    v, _, _ = step(d=1.0, forward=0.6)
+    np.testing.assert_allclose(v, 0.6)
+    v, _, _ = step(d=1.5, forward=0.6)
+    np.testing.assert_allclose(v, KP_D * (0.5 - E0_D) + 0.6)
+    # A target coming towards the robot counts as still (no feed-forward backwards).
+    assert step(d=1.0, forward=-0.8)[0] == 0.0
+    # Switched off: no feed-forward.
+    assert step(d=1.0, forward=0.6, params=FollowParams(velocity_feedforward=False))[0] == 0.0
+    # Never beyond the top speed.
+    assert step(d=5.0, forward=2.0)[0] == P.distance_pid.output_limit
+
+
+def test_feed_forward_is_scaled_by_the_speed_factor_and_heading_term():
+    v, _, _ = step(d=1.0, phi=0.5, forward=0.6, speed_factor=0.5)
+    np.testing.assert_allclose(v, 0.6 * 0.5 * math.cos(0.5))
+
+
+def test_waiting_stands_still_whatever_it_is_told():
+    for d, phi, forward in [(5.0, 0.5, 1.0), (0.2, -1.0, 0.0)]:
+        v, omega, memory = step(d=d, phi=phi, status=WAITING, forward=forward)
+        assert (v, omega) == (0.0, 0.0)
+        assert not memory.active
+
+
+def test_lost_far_away_drives_towards_it_at_most_search_speed():
+    v, omega, memory = step(d=5.0, phi=0.2, status=LOST, forward=2.0)
+    # PID demand 3.97 m/s, capped at the search speed, no feed-forward, slowed by cos(phi).
+    np.testing.assert_allclose(v, P.search_speed_mps * math.cos(0.2))
+    np.testing.assert_allclose(omega, KP_B * (0.2 - E0_B))
+    assert memory.active and memory.last_bearing_rad == 0.2
+    # Below the search speed the PID demand is kept as is.
+    v, _, _ = step(d=1.3, status=LOST)
+    np.testing.assert_allclose(v, KP_D * (0.3 - E0_D))
+    assert v < P.search_speed_mps
+
+
+@pytest.mark.parametrize("last_bearing, sign", [(0.4, 1.0), (-0.3, -1.0), (0.0, 1.0)])
+def test_lost_near_turns_on_the_spot_towards_the_side_last_seen(last_bearing, sign):
+    memory = FollowMemory(last_bearing_rad=last_bearing, active=True, distance_integral=0.3)
+    v, omega, new = step(d=0.8, phi=-0.1, status=LOST, memory=memory)
+    assert v == 0.0
+    assert omega == sign * P.search_omega_radps
+    assert new.last_bearing_rad == last_bearing and not new.active
+    assert new.distance_integral == 0.0  # the PIDs start afresh at re-acquisition
+
+
+def test_lost_search_remembers_the_side_of_the_last_estimate():
+    memory = FollowMemory()
+    _, _, memory = step(d=2.0, phi=-0.6, status=TRACKING, memory=memory)
+    _, _, memory = step(d=1.5, phi=-0.5, status=LOST, memory=memory)  # going there
+    for _ in range(3):  # arrived: turns right, where it was last seen, every step
+        v, omega, memory = step(d=0.9, phi=0.0, status=LOST, memory=memory)
+        assert v == 0.0 and omega == -P.search_omega_radps
+
+
+def test_lost_with_no_estimate_turns_on_the_spot():
+    memory = FollowMemory(last_bearing_rad=-0.2)
+    v, omega, _ = step(d=math.nan, phi=math.nan, status=LOST, memory=memory)
+    assert v == 0.0 and omega == -P.search_omega_radps
+
+
+def test_first_step_after_waiting_has_no_derivative_kick():
+    params = FollowParams(distance_pid=PidGains(kp=0.0, kd=1.0, output_limit=2.5),
+                          bearing_pid=PidGains(kp=0.0, kd=1.0, output_limit=1.2))
+    v, omega, memory = step(d=3.0, phi=0.5, params=params)
+    assert (v, omega) == (0.0, 0.0)
+    v, omega, _ = step(d=3.1, phi=0.51, params=params, memory=memory)
+    np.testing.assert_allclose([v, omega], [0.1 / P.period_s * math.cos(0.51), 0.01 / P.period_s])
+
+
+VALUES = [0.0, 1.5, -0.7, math.nan, math.inf, -math.inf]
+
+
+def test_non_finite_inputs_never_give_non_finite_outputs():
+    rng = np.random.default_rng(11)
+    memory_finite = FollowMemory(distance_integral=0.2, distance_E=0.1, bearing_integral=-0.1,
+                                 bearing_E=0.05, last_bearing_rad=0.3, active=True)
+    cases = list(itertools.product([WAITING, TRACKING, COASTING, LOST], VALUES, VALUES))
+    for status, d, phi in cases:
+        others = rng.choice(VALUES, size=4)
+        for free_way in (True, False):
+            v, omega, memory = step(d=d, phi=phi, status=status, free_way=free_way,
+                                    steering=float(others[0]), speed_factor=float(others[1]),
+                                    forward=float(others[2]), range_m=float(others[3]),
+                                    memory=memory_finite)
+            where = (status, d, phi, free_way, others)
+            assert math.isfinite(v) and math.isfinite(omega), where
+            assert all(math.isfinite(x) for x in (
+                memory.distance_integral, memory.distance_E, memory.bearing_integral,
+                memory.bearing_E, memory.last_bearing_rad)), where
+            assert -P.max_reverse_mps <= v <= P.distance_pid.output_limit, where
+            assert abs(omega) <= P.bearing_pid.output_limit, where
+
+
+def test_outputs_stay_within_the_limits_for_random_inputs():
+    rng = np.random.default_rng(5)
+    params = FollowParams(max_reverse_mps=0.4)
+    memory = FollowMemory()
+    for _ in range(500):
+        v, omega, memory = step(
+            d=float(rng.uniform(-1, 8)), phi=float(rng.uniform(-math.pi, math.pi)),
+            status=int(rng.integers(0, 4)), steering=float(rng.uniform(-math.pi, math.pi)),
+            free_way=bool(rng.integers(0, 2)), speed_factor=float(rng.uniform(-0.5, 1.5)),
+            forward=float(rng.uniform(-3, 3)), range_m=float(rng.uniform(0, 8)),
+            memory=memory, params=params)
+        assert -0.4 <= v <= params.distance_pid.output_limit
+        assert abs(omega) <= params.bearing_pid.output_limit
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"reference_distance_m": 0.0}, "FollowParams.reference_distance_m"),
+    ({"period_s": -0.05}, "FollowParams.period_s"),
+    ({"period_s": math.nan}, "FollowParams.period_s"),
+    ({"max_reverse_mps": -0.1}, "FollowParams.max_reverse_mps"),
+    ({"search_omega_radps": -1.0}, "FollowParams.search_omega_radps"),
+    ({"search_speed_mps": math.inf}, "FollowParams.search_speed_mps"),
+    ({"distance_pid": PidGains(kp=-1.0)}, "FollowParams.distance_pid.kp"),
+    ({"bearing_pid": PidGains(output_limit=0.0)}, "FollowParams.bearing_pid.output_limit"),
+    ({"bearing_pid": PidGains(anti_windup_ka=2.0)}, "FollowParams.bearing_pid.anti_windup_ka"),
+])
+def test_params_validation_names_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")):
+        FollowParams(**kwargs).validate()
+
+
+def test_params_load_from_yaml_typed():
+    params = yaml_load_typed(schema=FollowParams, data="""
+reference_distance_m: 1.5
+distance_pid: {kp: 0.8, ki: 0.1, output_limit: 2.0}
+velocity_feedforward: false
+""")
+    assert params.reference_distance_m == 1.5 and params.velocity_feedforward is False
+    assert params.distance_pid.kp == 0.8 and params.distance_pid.output_limit == 2.0
+    assert params.bearing_pid == FollowParams().bearing_pid
+    params.validate()
+    v, _, _ = step(d=1.5, forward=0.5, params=params)
+    assert v == 0.0  # at the new reference, no feed-forward

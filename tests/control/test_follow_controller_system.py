@@ -1,0 +1,192 @@
+"""FollowController LeafSystem: ports, rate, state, no feedthrough, one update vs the pure law."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from follower.control.follow_controller import (
+    COASTING,
+    LOST,
+    TRACKING,
+    WAITING,
+    FollowMemory,
+    FollowParams,
+    follow_step,
+)
+from follower.control.follow_controller_system import FollowController
+
+INPUTS = {"target_range_bearing": 2, "track_status": 1, "steering_direction": 1,
+          "free_way": 1, "speed_factor": 1, "target_estimate": 4, "pose_estimate": 3}
+OUTPUTS = {"velocity_command": 2}
+
+
+def make(params=None, *, range_bearing=(1.0, 0.0), status=TRACKING, steering=0.0,
+         free_way=1.0, speed_factor=1.0, target=(1.0, 0.0, 0.0, 0.0), pose=(0.0, 0.0, 0.0)):
+    dut = FollowController(params)
+    context = dut.CreateDefaultContext()
+    fix(dut, context, range_bearing=range_bearing, status=status, steering=steering,
+        free_way=free_way, speed_factor=speed_factor, target=target, pose=pose)
+    return dut, context
+
+
+def fix(dut, context, *, range_bearing, status, steering, free_way, speed_factor, target, pose):
+    values = {"target_range_bearing": range_bearing, "track_status": [status],
+              "steering_direction": [steering], "free_way": [free_way],
+              "speed_factor": [speed_factor], "target_estimate": target,
+              "pose_estimate": pose}
+    for name, value in values.items():
+        dut.GetInputPort(name).FixValue(context, np.asarray(value, dtype=float))
+
+
+def update(dut, context):
+    """One discrete update: (command, memory) after it."""
+    values = dut.EvalUniquePeriodicDiscreteUpdate(context)
+    return values.get_vector(0).CopyToVector(), values.get_vector(1).CopyToVector()
+
+
+def memory_vector(m: FollowMemory) -> np.ndarray:
+    return np.array([m.distance_integral, m.distance_E, m.bearing_integral, m.bearing_E,
+                     m.last_bearing_rad, float(m.active)])
+
+
+def test_ports_have_the_documented_names_and_sizes():
+    dut = FollowController()
+    assert {dut.get_input_port(i).get_name(): dut.get_input_port(i).size()
+            for i in range(dut.num_input_ports())} == INPUTS
+    assert {dut.get_output_port(i).get_name(): dut.get_output_port(i).size()
+            for i in range(dut.num_output_ports())} == OUTPUTS
+
+
+def test_periodic_update_at_the_control_period():
+    dut = FollowController(FollowParams(period_s=0.04))
+    attribute = dut.GetUniquePeriodicDiscreteUpdateAttribute()
+    assert attribute.period_sec() == 0.04 and attribute.offset_sec() == 0.0
+
+
+def test_no_direct_feedthrough():
+    dut = FollowController()
+    assert not dut.HasAnyDirectFeedthrough()
+    for i in range(dut.num_input_ports()):
+        assert not dut.HasDirectFeedthrough(i, 0)
+
+
+def test_output_is_the_state_and_ignores_the_inputs_until_the_update():
+    dut, context = make(range_bearing=(3.0, 0.4))
+    np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [0, 0])
+    context.SetDiscreteState(0, [0.3, -0.2])
+    np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [0.3, -0.2])
+    # Inputs that would make the law fail are never read by the output.
+    fix(dut, context, range_bearing=(math.nan, math.nan), status=TRACKING, steering=math.nan,
+        free_way=math.nan, speed_factor=math.nan, target=[math.nan] * 4, pose=[math.nan] * 3)
+    np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [0.3, -0.2])
+
+
+def test_default_state_is_zero_and_inactive():
+    dut = FollowController()
+    context = dut.CreateDefaultContext()
+    assert context.num_discrete_state_groups() == 2
+    np.testing.assert_allclose(context.get_discrete_state(0).CopyToVector(), [0, 0])
+    np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(), np.zeros(6))
+
+
+CASES = {
+    "far_left_walking": dict(range_bearing=(2.0, 0.3), target=(3.0, 1.5, 0.5, 0.2),
+                             pose=(1.0, 0.9, 0.1)),
+    "blocked": dict(range_bearing=(0.2, 0.0), free_way=0.0, steering=-0.5, speed_factor=0.6,
+                    target=(2.0, 0.5, 0.0, 0.3), pose=(0.0, 0.0, 0.25)),
+    "coasting_close": dict(range_bearing=(0.8, -0.1), status=COASTING,
+                           target=(0.8, -0.1, -0.4, 0.0), pose=(0.0, 0.0, 0.0)),
+    "lost_far": dict(range_bearing=(4.0, -0.2), status=LOST, target=(3.0, -2.0, 0.0, 0.0),
+                     pose=(-0.5, -1.0, -0.6)),
+    "lost_near": dict(range_bearing=(0.5, 0.0), status=LOST),
+    "waiting": dict(range_bearing=(1.0, 0.0), status=WAITING),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_one_update_matches_the_pure_law(case):
+    inputs = CASES[case]
+    memory = FollowMemory(distance_integral=0.12, distance_E=0.4, bearing_integral=-0.03,
+                          bearing_E=0.25, last_bearing_rad=-0.35, active=True)
+    dut, context = make(**inputs)
+    context.SetDiscreteState(0, [0.7, 0.1])
+    context.SetDiscreteState(1, memory_vector(memory))
+    command, new_memory = update(dut, context)
+
+    x, y, vx, vy = inputs.get("target", (1.0, 0.0, 0.0, 0.0))
+    xr, yr, h = inputs.get("pose", (0.0, 0.0, 0.0))
+    d, phi = inputs["range_bearing"]
+    v, omega, expected = follow_step(
+        distance_m=d, bearing_rad=phi, status=inputs.get("status", TRACKING),
+        steering_rad=inputs.get("steering", 0.0), free_way=inputs.get("free_way", 1.0) > 0.5,
+        speed_factor=inputs.get("speed_factor", 1.0), memory=memory, params=dut.params,
+        target_forward_speed_mps=vx * math.cos(h) + vy * math.sin(h),
+        range_m=math.hypot(x - xr, y - yr))
+    np.testing.assert_allclose(command, [v, omega], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(new_memory, memory_vector(expected), rtol=1e-12, atol=1e-15)
+
+
+def test_feed_forward_is_the_targets_velocity_along_the_heading():
+    # At the reference, straight ahead; the target moves at 0.8 m/s at 60 deg from the
+    # robot's heading: forward speed 0.4 m/s.
+    h = 0.3
+    velocity = 0.8 * np.array([math.cos(h + math.pi / 3), math.sin(h + math.pi / 3)])
+    dut, context = make(range_bearing=(1.0, 0.0), target=(math.cos(h), math.sin(h), *velocity),
+                        pose=(0.0, 0.0, h))
+    command, _ = update(dut, context)
+    np.testing.assert_allclose(command, [0.4, 0.0], atol=1e-12)
+
+
+def test_blocked_way_uses_the_range_from_the_estimates():
+    # The planner blocks the way; the tracker's forward distance is 0 but the estimate is
+    # 2.5 m away: v comes from 2.5 m, not 0.
+    p = FollowParams(velocity_feedforward=False)
+    dut, context = make(p, range_bearing=(0.0, 0.0), free_way=0.0, steering=0.3,
+                        target=(1.5, 2.0, 0.0, 0.0), pose=(0.0, 0.0, 0.0))
+    command, _ = update(dut, context)
+    expected_v = p.distance_pid.kp * (2.5 - 1.0 - p.distance_pid.dead_band) * math.cos(0.3)
+    expected_w = p.bearing_pid.kp * (0.3 - p.bearing_pid.dead_band)
+    np.testing.assert_allclose(command, [expected_v, expected_w])
+
+
+def test_repeated_updates_match_iterating_the_pure_law():
+    dut, context = make(range_bearing=(2.0, 0.2), target=(2.0, 0.4, 0.3, 0.0))
+    simulator = Simulator(dut, context)
+    memory = FollowMemory()
+    p = dut.params
+    n = 6
+    simulator.AdvanceTo((n - 0.5) * p.period_s)  # updates at t = 0, dt, ..., (n-1) dt
+    for _ in range(n):
+        v, omega, memory = follow_step(distance_m=2.0, bearing_rad=0.2, status=TRACKING,
+                                       steering_rad=0.0, free_way=True, speed_factor=1.0,
+                                       memory=memory, params=p, target_forward_speed_mps=0.3,
+                                       range_m=math.hypot(2.0, 0.4))
+    np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [v, omega])
+    np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(),
+                               memory_vector(memory), rtol=1e-12)
+    assert memory.distance_integral > 0  # the integral did accumulate across updates
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
+@pytest.mark.parametrize("status", [WAITING, TRACKING, COASTING, LOST])
+def test_non_finite_inputs_give_a_finite_command_and_state(status):
+    nan, inf = math.nan, math.inf
+    dut, context = make(range_bearing=(nan, inf), status=status, steering=nan, free_way=nan,
+                        speed_factor=inf, target=(nan, 1.0, inf, nan), pose=(nan, 0.0, -inf))
+    command, memory = update(dut, context)
+    assert np.all(np.isfinite(command)) and np.all(np.isfinite(memory))
+    dut, context = make(range_bearing=(2.0, 0.1), status=status, steering=nan, free_way=0.0,
+                        speed_factor=nan, target=(nan, nan, nan, nan), pose=(0.0, 0.0, nan))
+    command, memory = update(dut, context)
+    assert np.all(np.isfinite(command)) and np.all(np.isfinite(memory))
+
+
+@pytest.mark.xfail(strict=True, reason="bug: a NaN track_status raises ValueError in "
+                   "FollowController._update (int(round(nan))) and aborts the simulation; "
+                   "every other input is NaN-guarded")
+def test_non_finite_status_is_treated_as_not_tracking():
+    dut, context = make(range_bearing=(2.0, 0.1), status=math.nan)
+    command, memory = update(dut, context)
+    np.testing.assert_allclose(command, [0.0, 0.0])
