@@ -24,13 +24,19 @@ LOST_STATUS = 3  # follower.estimation.target_tracker.TrackStatus.LOST
 
 
 def true_distance_bearing(recording: Recording, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """True d (eq. 3.21: forward distance) and phi (positive left) from robot to marker at t."""
+    """True distance [m] (robot base to marker centre, in the plane) and bearing [rad]
+    (positive left) at times ``t``.
+
+    The distance is the straight-line one (the thesis's "distance between the robots"), not
+    the controller's forward distance of eq. 3.21, which goes negative when the target is
+    beside or behind the robot.
+    """
     robot = recording["robot.pose_true"].at(t)
     marker = recording["target.marker.pose_true"].at(t)
     dx, dy = marker[:, 0] - robot[:, 0], marker[:, 1] - robot[:, 1]
     phi = np.arctan2(dy, dx) - robot[:, 2]
     phi = np.arctan2(np.sin(phi), np.cos(phi))
-    return np.hypot(dx, dy) * np.cos(phi), phi
+    return np.hypot(dx, dy), phi
 
 
 def follow_metrics(recording: Recording, reference_distance_m: float = 1.0) -> dict:
@@ -38,8 +44,8 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0) -> d
 
     Evaluated from the first detection of the target on (before it the robot waits):
 
-    * ``mean_distance_m``, ``rmse_distance_m``: true d (robot base to marker, eq. 3.21)
-      and its RMS error about ``reference_distance_m``;
+    * ``mean_distance_m``, ``rmse_distance_m``: true distance from the robot base to the
+      marker centre and its RMS error about ``reference_distance_m``;
     * ``mean_bearing_rad``, ``mean_abs_bearing_rad``: true bearing at the frames where the
       marker was detected (the thesis's "mean bearing error");
     * ``mean_estimate_error_m``: tracker estimate vs true marker position;
