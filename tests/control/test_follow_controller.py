@@ -272,3 +272,57 @@ velocity_feedforward: false
     params.validate()
     v, _, _ = step(d=1.5, forward=0.5, params=params)
     assert v == 0.0  # at the new reference, no feed-forward
+
+
+# ---------------------------------------------------------------------------------------
+# Integral windup against the limits applied after the PID
+
+
+def follow_a_point_target(memory, *, target_m, robot_m, steps, target_speed_mps=0.0,
+                          speed_factor=1.0):
+    """Kinematic loop on a line: the robot moves at the commanded v (the target ahead)."""
+    for _ in range(steps):
+        target_m += target_speed_mps * P.period_s
+        d = target_m - robot_m
+        v, _, memory = step(d=d, forward=target_speed_mps, speed_factor=speed_factor,
+                            memory=memory, range_m=d)
+        robot_m += v * P.period_s
+    return memory, target_m, robot_m
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "bug: anti-windup (eq. 4.15) only looks at the PID's own |V| > V_max, not at the speed "
+    "actually commanded after speed_factor/cos/clipping: held back by the planner "
+    "(speed_factor 0) 3 m from a still target for 10 s, the distance integral winds up to "
+    "Ki I = 0.53 m/s; released, the robot drives on to 0.45 m from the target (and stays)"))
+def test_being_held_back_by_the_planner_does_not_wind_up_the_distance_integral():
+    memory, target, robot = follow_a_point_target(
+        FollowMemory(), target_m=3.0, robot_m=0.0, steps=round(10.0 / P.period_s),
+        speed_factor=0.0)
+    assert robot == 0.0  # held back
+    closest = math.inf
+    for _ in range(round(10.0 / P.period_s)):
+        memory, target, robot = follow_a_point_target(memory, target_m=target, robot_m=robot,
+                                                      steps=1)
+        closest = min(closest, target - robot)
+    assert closest > P.reference_distance_m - 0.2
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "bug: with max_reverse_mps = 0 the robot cannot back off, yet the integral keeps "
+    "integrating the negative error (|V| never exceeds V_max = 2.5): after the target "
+    "stood 0.8 m away for 60 s (Ki I = -0.33 m/s), the robot lags 1.33 m behind it 10 s "
+    "after it walks off at 0.8 m/s, instead of 0.97 m"))
+def test_standing_too_close_does_not_wind_up_the_distance_integral():
+    def lag_after_walking_off(stand_s):
+        memory, target, robot = follow_a_point_target(
+            FollowMemory(), target_m=0.8, robot_m=0.0, steps=round(stand_s / P.period_s))
+        assert robot == 0.0  # too close: it stands (no reverse)
+        _, target, robot = follow_a_point_target(
+            memory, target_m=target, robot_m=robot, steps=round(10.0 / P.period_s),
+            target_speed_mps=0.8)
+        return target - robot
+
+    fresh = lag_after_walking_off(0.0)
+    assert abs(fresh - P.reference_distance_m) <= E0_D + 1e-3
+    np.testing.assert_allclose(lag_after_walking_off(60.0), fresh, atol=0.05)
