@@ -97,3 +97,21 @@ def test_same_seed_gives_an_identical_recording(tmp_path):
     # Not a run that did nothing: the robot moved and the marker was seen.
     assert a.recording["robot.pose_true"]["x_m"][-1] > 0.5
     assert np.mean(a.recording["detector.measurement"]["valid"]) > 0.5
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "bug: when the followed person stops (scenes/empty.yaml, end of the path at ~15.8 s, "
+    "walking 0.8 m/s) the robot overshoots from 0.95 m to 0.51 m and parks there for good "
+    "(max_reverse_mps = 0): the tracked range lags the truth by ~0.18 m (camera/detector/"
+    "tracker latency), the velocity feed-forward keeps v ~0.8 m/s until the Kalman "
+    "velocity decays, and the 1.5 m/s^2 acceleration limit adds ~0.2 m of braking; the "
+    "law has no braking-distance margin"))
+def test_when_the_person_stops_the_robot_stops_near_the_reference(tmp_path):
+    scene = load_scene(ROOT / "scenes" / "empty.yaml")
+    result, _ = simulate(scene, duration_s=18.0, asset_dir=tmp_path)
+    rec = result.recording
+    t = rec["robot.pose_true"].t
+    d, _ = true_distance_bearing(rec, t)
+    walking = (t > 5.0) & (t < 15.0)
+    assert abs(np.mean(d[walking]) - 1.0) < 0.1  # it does follow while she walks
+    assert np.min(d[t > 15.0]) > 0.8
