@@ -16,6 +16,7 @@ import json
 import logging
 import math
 import platform
+import shutil
 import sys
 import tempfile
 import time
@@ -118,17 +119,24 @@ def _add_follow_stages(builder, world: World, odometry, drive_params: DiffDriveP
     chassis = plant.GetBodyByName("chassis", instance)
 
     camera_frame = plant.GetFrameByName("camera_optical", instance)
+    X_BC = camera_frame.GetFixedPoseInBodyFrame()
     camera = add_rgbd_camera(builder, scene_graph, plant.GetBodyFrameIdOrThrow(chassis.index()),
-                             camera_frame.GetFixedPoseInBodyFrame(), settings.camera,
-                             name="camera")
-    detector_params = dataclasses.replace(settings.detector,
-                                          marker=scene.target_marker().marker,
-                                          camera=settings.camera)
+                             X_BC, settings.camera, name="camera")
+    marker = scene.target_marker().marker
+    detector_params = dataclasses.replace(
+        settings.detector, marker=marker, camera=settings.camera,
+        # A picture (template) marker can only be found by correlation.
+        detector="correlation" if marker.template_image else settings.detector.detector)
     detector = builder.AddNamedSystem("marker_detector", MarkerDetector(detector_params))
     builder.Connect(camera.color_image_output_port(), detector.GetInputPort("color_image"))
 
+    # One frame per period flows detector -> tracker -> controller, each a plant step after
+    # the one before (simultaneous updates would read the previous period's values).
+    step = scene.time_step_s
+    frame_period = 1.0 / detector_params.rate_hz
     tracker_params = dataclasses.replace(
-        settings.tracker, camera_offset_m=list(ROBOT.camera_xyz_m[:2]),
+        settings.tracker, period_s=frame_period, offset_s=detector_params.offset_s + step,
+        camera_offset_m=[float(X_BC.translation()[0]), float(X_BC.translation()[1])],
         reference_distance_m=settings.controller.reference_distance_m)
     tracker = builder.AddNamedSystem("target_tracker", TargetTracker(tracker_params))
     builder.Connect(detector.GetOutputPort("measurement"), tracker.GetInputPort("measurement"))
@@ -140,15 +148,18 @@ def _add_follow_stages(builder, world: World, odometry, drive_params: DiffDriveP
     lidar = builder.AddNamedSystem("lidar", Lidar2d(plant, scene_graph, chassis, X_BL,
                                                     lidar_params))
     builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
-    planner = builder.AddNamedSystem("vfh_planner", VfhPlanner(settings.vfh, lidar_params, X_BL))
+    planner = builder.AddNamedSystem("vfh_planner", VfhPlanner(
+        settings.vfh, lidar_params, X_BL,
+        offset_sec=min(step, 0.5 / lidar_params.rate_hz)))  # right after each scan
     builder.Connect(lidar.GetOutputPort("scan"), planner.GetInputPort("scan"))
     builder.Connect(tracker.GetOutputPort("target_estimate"),
                     planner.GetInputPort("target_estimate"))
     builder.Connect(odometry.GetOutputPort("pose_estimate"),
                     planner.GetInputPort("pose_estimate"))
 
-    controller = builder.AddNamedSystem("follow_controller",
-                                        FollowController(settings.controller))
+    controller_params = dataclasses.replace(
+        settings.controller, period_s=frame_period, offset_s=tracker_params.offset_s + step)
+    controller = builder.AddNamedSystem("follow_controller", FollowController(controller_params))
     for name in ("target_range_bearing", "track_status"):
         builder.Connect(tracker.GetOutputPort(name), controller.GetInputPort(name))
     for name in ("steering_direction", "free_way", "speed_factor"):
@@ -369,9 +380,13 @@ def simulate(scene: Scene, *, duration_s: float, asset_dir: Path,
     wall = time.perf_counter() - start
     sim_time = context.get_time()
     recording = collect_recording(follow, context)
+    tracker = follow.diagram.GetSubsystemByName("target_tracker") \
+        if follow.diagram.HasSubsystemNamed("target_tracker") else None
     metrics = compute_metrics(
         recording, sim_time_s=sim_time, wall_time_s=wall,
-        reference_distance_m=scene.follow.controller.reference_distance_m)
+        reference_distance_m=scene.follow.controller.reference_distance_m,
+        tracker_period_s=tracker.params.period_s if tracker else None,
+        tracker_offset_s=tracker.params.offset_s if tracker else 0.0)
     if follow.visualizer is not None and record_html:
         follow.visualizer.StopRecording()
         follow.visualizer.PublishRecording()
@@ -476,17 +491,20 @@ def run(args) -> int:
         result, _ = simulate(scene, duration_s=duration, asset_dir=asset_dir, meshcat=meshcat,
                              record_html=args.html is not None, progress=not args.quiet,
                              on_interrupt=save)
+        save(result, None)
     except KeyboardInterrupt:
         print("interrupted: kept the recording of what ran so far", file=sys.stderr)
         return 130
-    save(result, None)
+    finally:
+        shutil.rmtree(asset_dir, ignore_errors=True)
     m = result.metrics
     print(f"{scene.name}: {result.sim_time_s:.1f} s simulated in {result.wall_time_s:.1f} s "
           f"({m['real_time_factor']:.1f}x real time)")
-    for key in ("mean_distance_m", "rmse_distance_m", "mean_abs_bearing_rad",
-                "mean_estimate_error_m", "target_visible_fraction", "losses", "reacquired",
-                "odometry_error_m", "min_clearance_m", "collisions"):
-        if key in m:
+    for key in ("mean_distance_m", "rmse_distance_m", "mean_bearing_rad",
+                "mean_abs_bearing_rad", "mean_estimate_error_m", "target_visible_fraction",
+                "losses", "max_loss_s", "reacquired", "odometry_error_m", "min_clearance_m",
+                "collisions"):
+        if m.get(key) is not None:
             print(f"  {key}: {m[key]:.4g}" if isinstance(m[key], float) else f"  {key}: {m[key]}")
     if record_dir is not None:
         print(f"  recording: {record_dir / 'recording.npz'}")

@@ -7,6 +7,7 @@ install graphviz``). Without ``dot`` the Graphviz source is written next to the 
 
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -45,11 +46,13 @@ def run(args) -> int:
         print(f"wrote {args.out}")
         return 0
     dot = shutil.which("dot")
-    if dot is None:
+    if dot is None:  # not the user's input at fault: exit 1, and say what was written
         fallback = args.out.with_suffix(".dot")
         write_text_atomic(fallback, source)
-        raise UserError(f"Graphviz 'dot' not found (apt install graphviz); wrote {fallback}: "
-                        f"render it with: dot -T{FORMATS[suffix]} {fallback} -o {args.out}")
+        print(f"follower diagram: Graphviz 'dot' not found (apt install graphviz); wrote "
+              f"{fallback} instead: dot -T{FORMATS[suffix]} {fallback} -o {args.out}",
+              file=sys.stderr)
+        return 1
     args.out.parent.mkdir(parents=True, exist_ok=True)
     result = subprocess.run([dot, f"-T{FORMATS[suffix]}", "-o", str(args.out)], input=source,
                             text=True, capture_output=True, check=False)

@@ -181,14 +181,26 @@ class ObstacleSpec:
 class FollowSettings:
     """Parameters of the follow stages (used when ``robot.drive`` is empty).
 
+    Some fields are derived when the diagram is built, so one value cannot disagree with
+    another (what is set for them here is replaced):
+
+    * ``detector.marker`` and ``detector.camera``: the scene's target marker and ``camera``;
+      ``detector.detector`` is ``"correlation"`` for a picture (``template_image``) marker;
+    * the frame rate is ``detector.rate_hz`` (each detection renders one frame;
+      ``camera.rate_hz`` is not used); ``tracker.period_s`` and ``controller.period_s`` are
+      the frame period; ``tracker.offset_s`` and ``controller.offset_s`` are one and two
+      plant steps after ``detector.offset_s``;
+    * ``tracker.camera_offset_m``: from the robot model's ``camera_optical`` frame;
+      ``tracker.reference_distance_m``: ``controller.reference_distance_m``;
+    * ``lidar.seed``: the scene's seed.
+
     Attributes:
-        camera: the robot's camera (standard: 512 x 512, 60 deg, 10 Hz).
-        detector: the marker detector; its ``marker`` and ``camera`` are filled in from the
-            scene's target marker and ``camera`` above.
+        camera: the robot's camera (standard: 512 x 512, 60 deg).
+        detector: the marker detector (ArUco or correlation; rate, measurement formulas).
         tracker: the target tracker (Kalman filter and track management).
-        lidar: the 2D laser rangefinder; its ``seed`` is derived from the scene's seed.
+        lidar: the 2D laser rangefinder.
         vfh: the VFH+ obstacle-avoidance planner.
-        controller: the two PIDs and the search behaviour.
+        controller: the two PIDs, feed-forward, braking and the search behaviour.
     """
 
     camera: CameraParams = field(default_factory=CameraParams)
@@ -466,6 +478,10 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             positive(s, f"{here}.size_m[{j}]")
         xy(ob.xy_m, f"{here}.xy_m")
         rgba(ob.rgba, f"{here}.rgba")
+    if scene.follow.detector.rate_hz > 1.0 / scene.time_step_s / 3.0:
+        fail("follow.detector.rate_hz", f"must be at most a third of the plant rate "
+             f"({1.0 / scene.time_step_s / 3.0:g} Hz): detector, tracker and controller run "
+             f"one plant step apart, got {scene.follow.detector.rate_hz}")
     for stage in ("camera", "detector", "tracker", "lidar", "vfh", "controller"):
         try:
             getattr(scene.follow, stage).validate()

@@ -23,7 +23,8 @@ def test_every_scene_loads_and_round_trips(path):
     assert isinstance(scene, Scene)
     assert scene.name == path.stem
     assert scene.time_step_s == 0.01  # standard conditions
-    assert scene.target_marker() is not None  # every shipped scene has something to follow
+    # A shipped scene either follows a marker or drives a script (odometry_square).
+    assert scene.follows() or scene.robot.drive
     names = ["robot"] + [p.name for p in scene.people()] + [o.name for o in scene.obstacles]
     assert len(names) == len(set(names))
     # The resolved scene written next to a recording loads back to the same scene.

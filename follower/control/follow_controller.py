@@ -16,7 +16,9 @@ flag and speed factor. With references d_ref = 1 m, phi_ref = 0::
 ``max(0, v_target . (cos h, sin h))``: a PID alone follows a walking person with a steady
 lag of v / Kp, or needs an integral that winds up and overshoots when the person stops.
 
-``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
+The speed is also capped by a braking curve, ``v <= sqrt(2 a_brake (e_d + margin))``: the
+camera, detector and tracker see a stop late, and a robot that cannot stop in time ends up
+too close. ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
 COASTING: follow the prediction. LOST (SPEC §1.1 rule 2): go to where the target was last
 estimated (the same law without feed-forward, at most ``search_speed_mps``); once within the
@@ -47,8 +49,22 @@ class FollowParams:
             it stops; backing up blind to the planner can hit what is behind).
         search_omega_radps: turn rate while the target is lost.
         search_speed_mps: top speed while going to the last estimate of a lost target.
+        braking_decel_mps2: the speed is capped at sqrt(2 a (e_d + margin)), the speed from
+            which the robot can still stop ``braking_margin_m`` inside the reference distance
+            when the target stops dead (0 disables the cap).
+        braking_margin_m: how far inside the reference distance a stop may end.
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
-        period_s: control period.
+        fresh_geometry: compute d and phi from the tracker's estimate, extrapolated by
+            ``lead_time_s`` along its velocity, and the current odometry pose (True), or use
+            the tracker's ``target_range_bearing`` as it is (False, the thesis's wiring). The
+            tracker's values are up to a tracker period old and lag the truth by ~0.2 m at
+            walking speed (the frame is one camera period old when it is used).
+        lead_time_s: extrapolation time of the estimate with ``fresh_geometry`` (0: the
+            diagram runs the controller one plant step after the tracker, so the estimate is
+            fresh; raise it when the controller runs between tracker updates).
+        period_s: control period (the tracker's: nothing new arrives in between).
+        offset_s: time of the first update; the diagram puts it one plant step after the
+            tracker's, so each update uses the estimate of the same period.
     """
 
     reference_distance_m: float = 1.0
@@ -60,8 +76,13 @@ class FollowParams:
     max_reverse_mps: float = 0.0
     search_omega_radps: float = 0.6
     search_speed_mps: float = 0.5
+    braking_decel_mps2: float = 1.2
+    braking_margin_m: float = 0.2
     velocity_feedforward: bool = True
-    period_s: float = 0.05
+    fresh_geometry: bool = True
+    lead_time_s: float = 0.0
+    period_s: float = 0.1
+    offset_s: float = 0.0
 
     def validate(self) -> None:
         self.distance_pid.validate("FollowParams.distance_pid")
@@ -70,7 +91,8 @@ class FollowParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"FollowParams.{name} must be > 0, got {value}")
-        for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps"):
+        for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
+                     "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -98,11 +120,18 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     ``target_forward_speed_mps`` is the target's velocity along the robot's heading (used
     when ``params.velocity_feedforward``; negative values count as 0). ``range_m`` is the
     straight-line distance to the target (default: ``distance_m``), used instead of the
-    forward distance while the planner steers round an obstacle.
+    forward distance while the planner steers round an obstacle and while searching.
+
+    Anti-windup covers every limit downstream of the PID too: the distance integral grows by
+    the fraction ``v_commanded / v_unlimited`` (in [0, 1]) of its PID increment, so it does
+    not wind up while the speed factor, heading factor, braking cap, search cap or the
+    no-reverse clip hold the robot back (and integrates fully when nothing does).
     """
     dt = params.period_s
     finite = math.isfinite(distance_m) and math.isfinite(bearing_rad)
-    searching = status == LOST and finite and distance_m > params.reference_distance_m
+    if range_m is None or not math.isfinite(range_m):
+        range_m = distance_m
+    searching = status == LOST and finite and range_m > params.reference_distance_m
     if status not in (TRACKING, COASTING) and not searching or not finite:
         omega = 0.0
         if status == LOST:
@@ -110,24 +139,37 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         return 0.0, omega, FollowMemory(last_bearing_rad=memory.last_bearing_rad)
     e_d = distance_m - params.reference_distance_m
     e_phi = bearing_rad - params.reference_bearing_rad
+    if searching:
+        e_d = range_m - params.reference_distance_m
     if not free_way and math.isfinite(steering_rad):
         e_phi = steering_rad
-        if range_m is not None and math.isfinite(range_m):
-            e_d = range_m - params.reference_distance_m
-    previous_dE = memory.distance_E if memory.active else dead_band(e_d, params.distance_pid.dead_band)
-    previous_bE = memory.bearing_E if memory.active else dead_band(e_phi, params.bearing_pid.dead_band)
-    v, i_d, E_d = pid_step(e_d, memory.distance_integral, previous_dE, dt, params.distance_pid)
-    omega, i_b, E_b = pid_step(e_phi, memory.bearing_integral, previous_bE, dt,
-                               params.bearing_pid)
+        e_d = range_m - params.reference_distance_m
+    d_gains, b_gains = params.distance_pid, params.bearing_pid
+    previous_dE = memory.distance_E if memory.active else dead_band(e_d, d_gains.dead_band)
+    previous_bE = memory.bearing_E if memory.active else dead_band(e_phi, b_gains.dead_band)
+    v_pid, i_d, E_d = pid_step(e_d, memory.distance_integral, previous_dE, dt, d_gains)
+    omega, i_b, E_b = pid_step(e_phi, memory.bearing_integral, previous_bE, dt, b_gains)
+    v = v_pid
     if params.velocity_feedforward and math.isfinite(target_forward_speed_mps) \
             and not searching:
         v += max(0.0, target_forward_speed_mps)
     if searching:
         v = min(v, params.search_speed_mps)
+    if params.braking_decel_mps2 > 0:
+        # Never faster than what can still stop short of (reference - margin).
+        room = max(0.0, e_d + params.braking_margin_m)
+        v = min(v, math.sqrt(2.0 * params.braking_decel_mps2 * room))
     factor = min(1.0, max(0.0, speed_factor if math.isfinite(speed_factor) else 0.0))
     v *= factor * max(0.0, math.cos(e_phi))
-    v = min(params.distance_pid.output_limit, max(-params.max_reverse_mps, v))
+    v = min(d_gains.output_limit, max(-params.max_reverse_mps, v))
+    unlimited = v_pid if searching or not params.velocity_feedforward else \
+        v_pid + max(0.0, target_forward_speed_mps if math.isfinite(target_forward_speed_mps)
+                    else 0.0)
+    share = 1.0 if abs(unlimited) < 1e-12 else min(1.0, max(0.0, v / unlimited))
+    i_d = memory.distance_integral + share * (i_d - memory.distance_integral)
+    # The side to search on is where the target was last *seen*, not where a coast or a
+    # search took the estimate.
+    last_bearing = bearing_rad if status == TRACKING else memory.last_bearing_rad
     memory = FollowMemory(distance_integral=i_d, distance_E=E_d, bearing_integral=i_b,
-                          bearing_E=E_b, last_bearing_rad=bearing_rad, active=True)
+                          bearing_E=E_b, last_bearing_rad=last_bearing, active=True)
     return v, omega, memory
-

@@ -80,6 +80,10 @@ def ziegler_nichols(kind: str, critical_gain: float, critical_period_s: float,
     returns the continuous-time gains the PID above uses (I = sum E dt, D = dE/dt), which
     are the same controller: Ki_cont = Ki_thesis / dt, Kd_cont = Kd_thesis * dt.
     """
+    for name, value in (("critical_gain", critical_gain),
+                        ("critical_period_s", critical_period_s), ("dt", dt)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"ziegler_nichols: {name} must be > 0, got {value}")
     K, P = critical_gain, critical_period_s
     table = {
         "P": (0.5 * K, 0.0, 0.0),
@@ -95,4 +99,7 @@ def ziegler_nichols(kind: str, critical_gain: float, critical_period_s: float,
 
 def empirical_kp(output_limit: float, max_error: float) -> float:
     """Kp = V_max / E_max (eq. 4.16): full output at the largest expected error."""
+    for name, value in (("output_limit", output_limit), ("max_error", max_error)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"empirical_kp: {name} must be > 0, got {value}")
     return output_limit / max_error

@@ -48,7 +48,9 @@ class Odometry(LeafSystem):
         q = np.asarray(self._wheels.Eval(context), dtype=float)
         pose = context.get_discrete_state(self._pose).get_value()
         q_prev_l, q_prev_r, started = context.get_discrete_state(self._memory).get_value()
-        if started and np.all(np.isfinite(q)):
+        if not np.all(np.isfinite(q)):  # a bad encoder sample: skip it, keep the memory
+            return
+        if started:
             pose = odometry_step(pose, q[0] - q_prev_l, q[1] - q_prev_r, self._params)
         discrete_state.get_mutable_vector(self._pose).set_value(pose)
         discrete_state.get_mutable_vector(self._memory).set_value([q[0], q[1], 1.0])

@@ -86,6 +86,9 @@ class TrackerParams:
 
     period_s: float = 0.1
     """Update period [s] (the camera rate)."""
+    offset_s: float = 0.0
+    """Time of the first update [s]: one plant step after the detector's, so the tracker
+    uses the frame of the same period rather than the one before (a period of latency)."""
     camera_offset_m: list[float] = field(default_factory=lambda: [0.12, 0.0])
     """(x, y) of the camera's optical centre in B [m]."""
     range_sigma_m: float = 0.01
@@ -114,6 +117,11 @@ class TrackerParams:
     """The track is lost when the largest position standard deviation exceeds this [m]."""
     max_coast_time_s: float = 3.0
     """The track is lost after this long [s] without an accepted measurement."""
+    lost_extrapolation_s: float = 0.5
+    """When the track is lost, its estimate falls back to the last accepted position moved
+    this long [s] along the last velocity, and holds there (a constant-velocity coast of
+    ``max_coast_time_s`` lands metres off when the target turned while unseen; where it was
+    last seen is where a search finds it again)."""
     reference_distance_m: float = 1.0
     """Where the estimate sits (straight ahead of the robot) before the first detection [m]."""
 
@@ -133,7 +141,8 @@ class TrackerParams:
             "max_coast_time_s",
             "reference_distance_m",
         )
-        non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2", "gate_min_radius_m")
+        non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2", "gate_min_radius_m",
+                        "offset_s", "lost_extrapolation_s")
         for name in positive + non_negative:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
@@ -176,15 +185,19 @@ class TrackState:
     last_seen_s: float = -math.inf  # stamp of the last accepted measurement
     pose_time_s: float = -math.inf
     pose: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    last_seen_state: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    """The filtered [x, y, vx, vy] right after the last accepted measurement."""
 
-    #: Size of :meth:`bookkeeping` (filter, stamp, seen and pose times, pose x, y, h).
-    BOOKKEEPING_SIZE = 7
+    #: Size of :meth:`bookkeeping` (filter, stamp, seen and pose times, pose x, y, h,
+    #: last seen state x, y, vx, vy).
+    BOOKKEEPING_SIZE = 11
 
     def bookkeeping(self) -> np.ndarray:
         """Timers and the stored pose as one vector (for a Drake discrete-state group)."""
         return np.array(
             [self.filter_time_s, self.last_stamp_s, self.last_seen_s, self.pose_time_s,
-             *np.asarray(self.pose, dtype=float)]
+             *np.asarray(self.pose, dtype=float),
+             *np.asarray(self.last_seen_state, dtype=float)]
         )
 
     @classmethod
@@ -201,6 +214,7 @@ class TrackState:
             last_seen_s=float(b[2]),
             pose_time_s=float(b[3]),
             pose=b[4:7].copy(),
+            last_seen_state=b[7:11].copy(),
         )
 
     def position_sigma_m(self) -> float:
@@ -323,6 +337,7 @@ class TrackManager:
                 s.covariance[2:, 2:] = np.eye(2) * p.initial_velocity_sigma_mps**2
                 s.filter_time_s = t_meas
                 s.last_seen_s = t_meas
+                s.last_seen_state = s.mean.copy()
                 s.status = TrackStatus.TRACKING
                 report = StepReport("initialized")
                 self._predict_to(s, time_s)
@@ -343,6 +358,7 @@ class TrackManager:
                 if self.in_gate(y, d2):
                     s.mean, s.covariance = kalman.update(s.mean, s.covariance, xy, R)
                     s.last_seen_s = t_meas
+                    s.last_seen_state = s.mean.copy()
                     accepted = True
                     report = StepReport("accepted", d2)
                 else:
@@ -355,7 +371,9 @@ class TrackManager:
                 or s.position_sigma_m() > p.lost_position_sigma_m
             ):
                 s.status = TrackStatus.LOST
-                s.mean[2:] = 0.0
+                seen = s.last_seen_state
+                lead = min(p.lost_extrapolation_s, max(0.0, time_s - s.last_seen_s))
+                s.mean = np.array([seen[0] + seen[2] * lead, seen[1] + seen[3] * lead, 0.0, 0.0])
             else:
                 s.status = TrackStatus.COASTING
 

@@ -48,7 +48,8 @@ class TargetTracker(LeafSystem):
     Args:
         params: :class:`TrackerParams` (defaults if None).
 
-    Update law, every ``params.period_s`` seconds (offset 0), with ``m`` and ``p`` the input
+    Update law, every ``params.period_s`` seconds (from ``params.offset_s``), with ``m`` and
+    ``p`` the input
     values at the update time ``t``::
 
         state[n+1] = TrackManager(params).step(state[n], time_s=t, pose=p, measurement=m)
@@ -88,7 +89,8 @@ class TargetTracker(LeafSystem):
         )
 
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._params.period_s, offset_sec=0.0, update=self._update
+            period_sec=self._params.period_s, offset_sec=self._params.offset_s,
+            update=self._update
         )
 
     @property

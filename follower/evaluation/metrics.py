@@ -39,38 +39,68 @@ def true_distance_bearing(recording: Recording, t: np.ndarray) -> tuple[np.ndarr
     return np.hypot(dx, dy), phi
 
 
-def follow_metrics(recording: Recording, reference_distance_m: float = 1.0) -> dict:
+FOLLOW_KEYS = ("mean_distance_m", "rmse_distance_m", "mean_bearing_rad", "mean_abs_bearing_rad",
+               "mean_estimate_error_m", "target_visible_fraction", "losses", "max_loss_s",
+               "reacquired")
+WORLD_KEYS = ("odometry_error_m", "collisions", "min_clearance_m")
+RUN_KEYS = ("sim_time_s", "wall_time_s", "real_time_factor")
+METRIC_KEYS = FOLLOW_KEYS + WORLD_KEYS + RUN_KEYS
+"""Every key of metrics.json (DESIGN.md); a metric a run cannot have is ``null``."""
+
+
+def _update_times(t: np.ndarray, period_s: float | None, offset_s: float) -> np.ndarray:
+    """Time of the last periodic update strictly before each log time ``t``.
+
+    A value logged at t is the state before the update at t (DESIGN.md), so a tracker
+    estimate logged at t refers to the update before it.
+    """
+    if period_s is None:
+        return t
+    k = np.ceil((t - offset_s) / period_s - 1e-9) - 1
+    return np.maximum(offset_s + k * period_s, 0.0)
+
+
+def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
+                   tracker_period_s: float | None = None,
+                   tracker_offset_s: float = 0.0) -> dict:
     """Distance, bearing, estimate and visibility metrics of a follow run.
 
     Evaluated from the first detection of the target on (before it the robot waits):
 
     * ``mean_distance_m``, ``rmse_distance_m``: true distance from the robot base to the
       marker centre and its RMS error about ``reference_distance_m``;
-    * ``mean_bearing_rad``, ``mean_abs_bearing_rad``: true bearing at the frames where the
-      marker was detected (the thesis's "mean bearing error");
-    * ``mean_estimate_error_m``: tracker estimate vs true marker position;
+    * ``mean_bearing_rad``, ``mean_abs_bearing_rad``: true bearing at the time of each
+      frame in which the marker was detected (the thesis's "mean bearing error");
+    * ``mean_estimate_error_m``: tracker estimate vs the true marker position at the time
+      the estimate refers to (its update; give ``tracker_period_s`` / ``tracker_offset_s``);
     * ``target_visible_fraction``: detected frames / frames;
     * ``losses``: times the track went LOST; ``max_loss_s``: the longest time without a
       detection; ``reacquired``: every loss was followed by a new detection.
     """
     meas = recording["detector.measurement"]
     valid = meas["valid"] > 0.5
-    out: dict[str, float | int | bool] = {
-        "target_visible_fraction": float(np.mean(valid)) if len(valid) else 0.0}
+    out: dict[str, float | int | bool] = {}
     if not np.any(valid):
-        out.update(losses=0, max_loss_s=float(meas.t[-1] - meas.t[0]) if len(meas.t) else 0.0,
-                   reacquired=False)
+        out.update(target_visible_fraction=0.0, losses=0, reacquired=False,
+                   max_loss_s=float(meas.t[-1] - meas.t[0]) if len(meas.t) else 0.0)
         return out
     t0 = meas.t[np.argmax(valid)]
+    out["target_visible_fraction"] = float(np.mean(valid[meas.t >= t0]))
     t = meas.t[meas.t >= t0]
     d, phi = true_distance_bearing(recording, t)
     out["mean_distance_m"] = float(np.mean(d))
     out["rmse_distance_m"] = float(np.sqrt(np.mean((d - reference_distance_m) ** 2)))
     seen = valid[meas.t >= t0]
-    out["mean_bearing_rad"] = float(np.mean(phi[seen]))
-    out["mean_abs_bearing_rad"] = float(np.mean(np.abs(phi[seen])))
-    estimate = recording["tracker.estimate"].at(t)[:, :2]
-    marker = recording["target.marker.pose_true"].at(t)[:, :2]
+    frame_times = np.unique(meas["stamp_s"][valid]) if "stamp_s" in meas.fields \
+        else meas.t[valid]
+    _, phi_seen = true_distance_bearing(recording, frame_times)
+    out["mean_bearing_rad"] = float(np.mean(phi_seen))
+    out["mean_abs_bearing_rad"] = float(np.mean(np.abs(phi_seen)))
+    estimate_channel = recording["tracker.estimate"]
+    t_est = estimate_channel.t[estimate_channel.t >= t0]
+    estimate = estimate_channel.at(t_est)[:, :2]
+    marker = recording["target.marker.pose_true"].at(
+        _update_times(t_est, tracker_period_s, tracker_offset_s))[:, :2]
     out["mean_estimate_error_m"] = float(np.mean(np.linalg.norm(estimate - marker, axis=1)))
     seen_times = t[seen]
     gaps = np.diff(np.r_[seen_times, t[-1]])
@@ -84,17 +114,22 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0) -> d
 
 
 def compute_metrics(recording: Recording, *, sim_time_s: float, wall_time_s: float,
-                    reference_distance_m: float = 1.0) -> dict:
-    """The DESIGN.md metrics this recording supports, as a JSON-ready dict (SI units)."""
-    metrics: dict[str, float | int | bool] = {}
+                    reference_distance_m: float = 1.0, tracker_period_s: float | None = None,
+                    tracker_offset_s: float = 0.0) -> dict:
+    """The DESIGN.md metrics as a JSON-ready dict (SI units): every key of
+    :data:`METRIC_KEYS`, ``None`` for those the run cannot have (a scripted drive has no
+    follow metrics; a run that never saw the target has no distance or estimate error)."""
+    metrics: dict[str, float | int | bool | None] = dict.fromkeys(METRIC_KEYS)
     if "detector.measurement" in recording and "target.marker.pose_true" in recording:
-        metrics.update(follow_metrics(recording, reference_distance_m))
+        metrics.update(follow_metrics(recording, reference_distance_m,
+                                      tracker_period_s=tracker_period_s,
+                                      tracker_offset_s=tracker_offset_s))
     if "robot.pose_odometry" in recording and "robot.pose_true" in recording:
         metrics["odometry_error_m"] = odometry_error_m(recording)
     if "robot.clearance" in recording:
         clearance = recording["robot.clearance"]
         metrics["min_clearance_m"] = float(np.min(clearance["min_distance_m"])) \
-            if len(clearance.t) else float("nan")
+            if len(clearance.t) else None
         metrics["collisions"] = count_contact_onsets(clearance["in_contact"])
     metrics["sim_time_s"] = float(sim_time_s)
     metrics["wall_time_s"] = float(wall_time_s)

@@ -78,7 +78,7 @@ class RobotGeometry:
     wheel_radius_m: float = 0.10
     half_track_m: float = 0.20
     camera_xyz_m: tuple[float, float, float] = (0.12, 0.0, 1.00)
-    lidar_xyz_m: tuple[float, float, float] = (0.15, 0.0, 0.30)
+    lidar_xyz_m: tuple[float, float, float] = (0.22, 0.0, 0.20)
     footprint_radius_m: float = 0.32
 
 

@@ -164,7 +164,8 @@ def test_lost_far_away_drives_towards_it_at_most_search_speed():
     # PID demand 3.97 m/s, capped at the search speed, no feed-forward, slowed by cos(phi).
     np.testing.assert_allclose(v, P.search_speed_mps * math.cos(0.2))
     np.testing.assert_allclose(omega, KP_B * (0.2 - E0_B))
-    assert memory.active and memory.last_bearing_rad == 0.2
+    # Searching does not move the side to search on: that is where it was last *seen*.
+    assert memory.active and memory.last_bearing_rad == FollowMemory().last_bearing_rad
     # Below the search speed the PID demand is kept as is.
     v, _, _ = step(d=1.3, status=LOST)
     np.testing.assert_allclose(v, KP_D * (0.3 - E0_D))
@@ -290,11 +291,6 @@ def follow_a_point_target(memory, *, target_m, robot_m, steps, target_speed_mps=
     return memory, target_m, robot_m
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: anti-windup (eq. 4.15) only looks at the PID's own |V| > V_max, not at the speed "
-    "actually commanded after speed_factor/cos/clipping: held back by the planner "
-    "(speed_factor 0) 3 m from a still target for 10 s, the distance integral winds up to "
-    "Ki I = 0.53 m/s; released, the robot drives on to 0.45 m from the target (and stays)"))
 def test_being_held_back_by_the_planner_does_not_wind_up_the_distance_integral():
     memory, target, robot = follow_a_point_target(
         FollowMemory(), target_m=3.0, robot_m=0.0, steps=round(10.0 / P.period_s),
@@ -308,11 +304,6 @@ def test_being_held_back_by_the_planner_does_not_wind_up_the_distance_integral()
     assert closest > P.reference_distance_m - 0.2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: with max_reverse_mps = 0 the robot cannot back off, yet the integral keeps "
-    "integrating the negative error (|V| never exceeds V_max = 2.5): after the target "
-    "stood 0.8 m away for 60 s (Ki I = -0.33 m/s), the robot lags 1.33 m behind it 10 s "
-    "after it walks off at 0.8 m/s, instead of 0.97 m"))
 def test_standing_too_close_does_not_wind_up_the_distance_integral():
     def lag_after_walking_off(stand_s):
         memory, target, robot = follow_a_point_target(

@@ -105,12 +105,15 @@ CASES = {
 }
 
 
+THESIS_WIRING = FollowParams(fresh_geometry=False)  # d, phi from target_range_bearing
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_one_update_matches_the_pure_law(case):
     inputs = CASES[case]
     memory = FollowMemory(distance_integral=0.12, distance_E=0.4, bearing_integral=-0.03,
                           bearing_E=0.25, last_bearing_rad=-0.35, active=True)
-    dut, context = make(**inputs)
+    dut, context = make(THESIS_WIRING, **inputs)
     context.SetDiscreteState(0, [0.7, 0.1])
     context.SetDiscreteState(1, memory_vector(memory))
     command, new_memory = update(dut, context)
@@ -151,8 +154,34 @@ def test_blocked_way_uses_the_range_from_the_estimates():
     np.testing.assert_allclose(command, [expected_v, expected_w])
 
 
+def test_fresh_geometry_takes_d_and_phi_from_the_estimate_and_the_current_pose():
+    # The tracker's range/bearing input says (1, 0) (the reference: no motion); the estimate
+    # and the current pose say the target is 2 m away, 0.3 rad to the left.
+    p = FollowParams(velocity_feedforward=False, braking_decel_mps2=0.0, lead_time_s=0.0)
+    pose = (1.0, -1.0, 0.4)
+    target = (pose[0] + 2.0 * math.cos(0.7), pose[1] + 2.0 * math.sin(0.7), 0.0, 0.0)
+    dut, context = make(p, range_bearing=(1.0, 0.0), target=target, pose=pose)
+    command, _ = update(dut, context)
+    d, phi = 2.0 * math.cos(0.3), 0.3
+    v, omega, _ = follow_step(distance_m=d, bearing_rad=phi, status=TRACKING,
+                              steering_rad=0.0, free_way=True, speed_factor=1.0,
+                              memory=FollowMemory(), params=p, range_m=2.0)
+    np.testing.assert_allclose(command, [v, omega], rtol=1e-12)
+    assert command[0] > 0.5 and command[1] > 0.3  # it moves: the stale (1, 0) was ignored
+    # With a lead time the estimate is extrapolated along its velocity first.
+    p_lead = FollowParams(velocity_feedforward=False, braking_decel_mps2=0.0, lead_time_s=0.5)
+    moving = (pose[0] + 1.5, pose[1], 1.0, 0.0)  # 1.5 m ahead along W's x, moving +x
+    dut, context = make(p_lead, range_bearing=(1.0, 0.0), target=moving, pose=pose)
+    lead_command, _ = update(dut, context)
+    d_lead = 2.0 * math.cos(0.4)  # extrapolated 0.5 m: 2.0 m along W's x, heading 0.4
+    v_lead, _, _ = follow_step(distance_m=d_lead, bearing_rad=-0.4, status=TRACKING,
+                               steering_rad=0.0, free_way=True, speed_factor=1.0,
+                               memory=FollowMemory(), params=p_lead, range_m=2.0)
+    np.testing.assert_allclose(lead_command[0], v_lead, rtol=1e-12)
+
+
 def test_repeated_updates_match_iterating_the_pure_law():
-    dut, context = make(range_bearing=(2.0, 0.2), target=(2.0, 0.4, 0.3, 0.0))
+    dut, context = make(THESIS_WIRING, range_bearing=(2.0, 0.2), target=(2.0, 0.4, 0.3, 0.0))
     simulator = Simulator(dut, context)
     memory = FollowMemory()
     p = dut.params
@@ -183,9 +212,6 @@ def test_non_finite_inputs_give_a_finite_command_and_state(status):
     assert np.all(np.isfinite(command)) and np.all(np.isfinite(memory))
 
 
-@pytest.mark.xfail(strict=True, reason="bug: a NaN track_status raises ValueError in "
-                   "FollowController._update (int(round(nan))) and aborts the simulation; "
-                   "every other input is NaN-guarded")
 def test_non_finite_status_is_treated_as_not_tracking():
     dut, context = make(range_bearing=(2.0, 0.1), status=math.nan)
     command, memory = update(dut, context)

@@ -253,16 +253,12 @@ def test_empirical_kp_is_vmax_over_emax(v_max, e_max):
     np.testing.assert_allclose(pid_step(0.5 * e_max, 0.0, 0.5 * e_max, DT, g)[0], 0.5 * v_max)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: empirical_kp(v, 0) raises ZeroDivisionError and a "
-                   "negative E_max gives a negative Kp; no ValueError naming max_error")
 @pytest.mark.parametrize("e_max", [0.0, -1.0])
 def test_empirical_kp_rejects_a_non_positive_max_error(e_max):
     with pytest.raises(ValueError, match="max_error"):
         empirical_kp(2.5, e_max)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: ziegler_nichols divides by critical_period_s and "
-                   "dt unchecked (ZeroDivisionError) and accepts a negative critical gain")
 @pytest.mark.parametrize("args, name", [
     ((1.0, 0.0, DT), "critical_period_s"),
     ((1.0, 1.0, 0.0), "dt"),

@@ -8,6 +8,7 @@ import pytest
 
 from follower.evaluation.metrics import (
     LOST_STATUS,
+    METRIC_KEYS,
     compute_metrics,
     follow_metrics,
     odometry_error_m,
@@ -146,9 +147,6 @@ def test_metrics_start_at_the_first_detection():
     np.testing.assert_allclose(m["max_loss_s"], DT)  # after t0 every frame is seen
 
 
-@pytest.mark.xfail(strict=True, reason="bug: follow_metrics's docstring says every metric is "
-                   "evaluated from the first detection on, but target_visible_fraction "
-                   "counts the frames before it too (0.8 here instead of 1.0)")
 def test_visible_fraction_starts_at_the_first_detection():
     valid = (T >= 1.0).astype(float)
     m = follow_metrics(make_recording(valid=valid))
@@ -269,8 +267,11 @@ def test_compute_metrics_of_a_scripted_run_has_only_the_world_metrics():
                  "target.marker.pose_true"):
         del rec[name]
     m = compute_metrics(rec, sim_time_s=5.0, wall_time_s=1.0)
-    assert set(m) == {"odometry_error_m", "min_clearance_m", "collisions", "sim_time_s",
-                      "wall_time_s", "real_time_factor"}
+    world = {"odometry_error_m", "min_clearance_m", "collisions", "sim_time_s",
+             "wall_time_s", "real_time_factor"}
+    assert set(m) == set(METRIC_KEYS)  # every contract key, always
+    assert all(m[k] is not None for k in world)
+    assert all(m[k] is None for k in set(METRIC_KEYS) - world)  # null: no follow stages
 
 
 def test_compute_metrics_after_a_save_and_load_round_trip(tmp_path):
