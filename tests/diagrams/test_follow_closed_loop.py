@@ -101,10 +101,10 @@ def test_same_seed_gives_an_identical_recording(tmp_path):
 
 @pytest.mark.xfail(strict=True, reason=(
     "limitation: when the followed person stops dead (scenes/empty.yaml, ~15.8 s, walking "
-    "0.8 m/s) the robot still closes in to ~0.56 m (it stops 0.3 m short of her back): the "
-    "frame is a camera period old when the tracker uses it, the constant-velocity Kalman "
-    "needs ~0.5 s to believe she stopped, and braking at the 1.5 m/s^2 limit takes 0.2 m; "
-    "the braking cap and the fresh-geometry lead in FollowController took it from 0.51 m. "
+    "0.8 m/s) the robot still closes in to ~0.71 m (walking, it keeps ~1.06 m): the "
+    "constant-velocity Kalman needs ~0.5 s to believe she stopped and braking at the "
+    "1.5 m/s^2 limit takes 0.2 m; the braking cap, the fresh geometry and running detector, "
+    "tracker and controller one plant step apart took it from 0.51 m. "
     "Stopping at > 0.8 m needs a longer follow distance or a detector/tracker with less lag"))
 def test_when_the_person_stops_the_robot_stops_near_the_reference(tmp_path):
     scene = load_scene(ROOT / "scenes" / "empty.yaml")
