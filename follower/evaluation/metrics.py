@@ -23,17 +23,23 @@ def odometry_error_m(recording: Recording) -> float:
 LOST_STATUS = 3  # follower.estimation.target_tracker.TrackStatus.LOST
 
 
-def true_distance_bearing(recording: Recording, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def true_distance_bearing(recording: Recording, t: np.ndarray,
+                          from_xy_m: tuple[float, float] = (0.0, 0.0)
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """True distance [m] (robot base to marker centre, in the plane) and bearing [rad]
     (positive left) at times ``t``.
 
     The distance is the straight-line one (the thesis's "distance between the robots"), not
     the controller's forward distance of eq. 3.21, which goes negative when the target is
-    beside or behind the robot.
+    beside or behind the robot. ``from_xy_m`` measures from another point of the robot
+    instead of the base origin (e.g. the camera, to compare with the detector's output).
     """
     robot = recording["robot.pose_true"].at(t)
     marker = recording["target.marker.pose_true"].at(t)
-    dx, dy = marker[:, 0] - robot[:, 0], marker[:, 1] - robot[:, 1]
+    c, s = np.cos(robot[:, 2]), np.sin(robot[:, 2])
+    origin_x = robot[:, 0] + c * from_xy_m[0] - s * from_xy_m[1]
+    origin_y = robot[:, 1] + s * from_xy_m[0] + c * from_xy_m[1]
+    dx, dy = marker[:, 0] - origin_x, marker[:, 1] - origin_y
     phi = np.arctan2(dy, dx) - robot[:, 2]
     phi = np.arctan2(np.sin(phi), np.cos(phi))
     return np.hypot(dx, dy), phi
