@@ -65,16 +65,7 @@ class Recording(dict):
             arrays[f"{name}.t"] = ch.t
             arrays[f"{name}.data"] = ch.data
             arrays[f"{name}.fields"] = np.array(ch.fields, dtype=str)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".recording-", suffix=".npz")
-        os.close(fd)
-        try:
-            np.savez_compressed(tmp, **arrays)
-            _make_readable(tmp)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        return path
+        return _write_atomic(path, lambda tmp: np.savez_compressed(tmp, **arrays), ".npz")
 
     @classmethod
     def load(cls, path: str | Path) -> "Recording":
@@ -90,12 +81,17 @@ class Recording(dict):
 
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """Writes ``text`` to ``path`` via a temporary file and a rename."""
-    path = Path(path)
+    return _write_atomic(Path(path), lambda tmp: Path(tmp).write_text(text))
+
+
+def _write_atomic(path: Path, write, suffix: str = "") -> Path:
+    """Calls ``write(tmp)`` on a temporary file beside ``path``, then renames it to ``path``:
+    a reader never sees a half-written file, and a failed write leaves the old one."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}-")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}-", suffix=suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
+        write(tmp)
         _make_readable(tmp)
         os.replace(tmp, path)
     finally:
