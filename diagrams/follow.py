@@ -12,6 +12,7 @@ Until the follow stages land, the robot drives the scene's scripted (v, omega) p
 ``run(args)`` is ``follower run SCENE``: simulate, record, export the HTML replay.
 """
 
+import dataclasses
 import json
 import logging
 import math
@@ -32,11 +33,9 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain, TrajectorySo
 from pydrake.trajectories import PiecewisePolynomial
 from pydrake.visualization import AddDefaultVisualization  # noqa: F401  (kept for users)
 
-import dataclasses
-
 from follower.control.diff_drive import DiffDriveParams
-from follower.control.follow_controller_system import FollowController
 from follower.control.diff_drive_system import DiffDriveCommand
+from follower.control.follow_controller_system import FollowController
 from follower.control.scripted_drive import drive_knots
 from follower.errors import UserError
 from follower.estimation.odometry import OdometryParams
@@ -48,9 +47,9 @@ from follower.evaluation.metrics import compute_metrics
 from follower.perception.marker_detector_system import MarkerDetector
 from follower.planning.vfh_system import VfhPlanner
 from follower.recording import Recording, write_text_atomic
+from follower.scene import Scene, load_scene, scene_to_yaml
 from follower.sensors.camera import add_rgbd_camera
 from follower.sensors.lidar_system import Lidar2d
-from follower.scene import Scene, load_scene, scene_to_yaml
 from follower.world.world import ROBOT, RobotHandles, World, add_world
 
 

@@ -117,7 +117,7 @@ class PersonSpec:
 
     name: str = "person"
     path: PathSpec = field(default_factory=PathSpec)
-    marker: typing.Optional[MarkerPlacement] = None
+    marker: MarkerPlacement | None = None
     shirt_rgba: RGBA = field(default_factory=lambda: [0.2, 0.35, 0.8, 1.0])
     height_m: float = 1.75
     radius_m: float = 0.2
@@ -238,8 +238,8 @@ class Scene:
     time_step_s: float = 0.01
     robot: RobotSpec = field(default_factory=RobotSpec)
     follow: FollowSettings = field(default_factory=FollowSettings)
-    target: typing.Optional[PersonSpec] = None
-    leader: typing.Optional[LeaderSpec] = None
+    target: PersonSpec | None = None
+    leader: LeaderSpec | None = None
     passers_by: list[PersonSpec] = field(default_factory=list)
     obstacles: list[ObstacleSpec] = field(default_factory=list)
 
@@ -339,7 +339,8 @@ def _check_node(node, schema, path: str, filename: str, lines: dict[str, int]) -
         return _check_node(node, options[0], path, filename, lines)
     if dataclasses.is_dataclass(schema):
         if not isinstance(node, yaml.MappingNode):
-            _fail(filename, lines, path or "<top>", f"expected a mapping of {schema.__name__} fields")
+            _fail(filename, lines, path or "<top>",
+                  f"expected a mapping of {schema.__name__} fields")
         fields = {f.name: f for f in dataclasses.fields(schema)}
         hints = typing.get_type_hints(schema)
         for key_node, value_node in node.value:
@@ -354,7 +355,8 @@ def _check_node(node, schema, path: str, filename: str, lines: dict[str, int]) -
             lines[child] = key_node.start_mark.line + 1
             if key not in fields:
                 known = ", ".join(fields)
-                _fail(filename, lines, child, f"unknown field of {schema.__name__} (known: {known})")
+                _fail(filename, lines, child,
+                      f"unknown field of {schema.__name__} (known: {known})")
             _check_node(value_node, hints[key], child, filename, lines)
         return
     if origin is list:
@@ -403,7 +405,8 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
     def marker(placement: MarkerPlacement, field_path: str) -> None:
         spec = placement.marker
         if placement.placement not in ("back", "chest"):
-            fail(f"{field_path}.placement", f"must be 'back' or 'chest', got {placement.placement!r}")
+            fail(f"{field_path}.placement",
+                 f"must be 'back' or 'chest', got {placement.placement!r}")
         positive(placement.height_m, f"{field_path}.height_m")
         positive(spec.size_m, f"{field_path}.marker.size_m")
         if spec.template_image:

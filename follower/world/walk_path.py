@@ -10,6 +10,7 @@ Knots are returned for ``PiecewisePolynomial.FirstOrderHold(t, q)``: the joint p
 
 import numpy as np
 
+
 def segment_headings(waypoints: np.ndarray) -> np.ndarray:
     """Heading [rad] of each straight segment, unwrapped so consecutive values differ < pi."""
     d = np.diff(waypoints, axis=0)

@@ -31,7 +31,6 @@ from pydrake.geometry import (
     GeometryInstance,
     GeometrySet,
     HalfSpace,
-    IllustrationProperties,
     MakePhongIllustrationProperties,
     PerceptionProperties,
     ProximityProperties,
@@ -366,8 +365,9 @@ def add_world(builder, scene: Scene, asset_dir: Path):
     if leader is None and scene.target is not None and scene.target.marker is not None:
         target = scene.target
         target_body = people_parts[0][2]
-        p_target_marker = marker_pose_on_body(target.marker.placement, target.radius_m + MARKER_STANDOFF_M,
-                                              target.marker.height_m).translation()
+        p_target_marker = marker_pose_on_body(
+            target.marker.placement, target.radius_m + MARKER_STANDOFF_M,
+            target.marker.height_m).translation()
     return World(scene=scene, plant=plant, scene_graph=scene_graph, robot=robot, leader=leader,
                  people=people, obstacle_bodies=obstacle_bodies, X_SW=X_SW,
                  target_body=target_body, p_target_marker=p_target_marker)

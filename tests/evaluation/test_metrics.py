@@ -4,7 +4,6 @@ import json
 import math
 
 import numpy as np
-import pytest
 
 from follower.evaluation.metrics import (
     LOST_STATUS,
