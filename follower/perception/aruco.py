@@ -22,11 +22,14 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from follower.perception.appearance import flat_codes, score_codes
 from follower.perception.detection import Detection, DetectionResult
 from follower.perception.preprocess import (
     PreprocessParams,
+    clockwise,
     find_quads,
     refine_quad,
+    refine_small_quad,
     side_lengths,
     to_gray,
 )
@@ -58,6 +61,14 @@ class ArucoParams:
         max_border_errors_rate: fraction of border cells allowed to read white.
         error_correction_rate: fraction of the dictionary's correction bits used.
         small: candidate-stage parameters of stage 2.
+        min_marker_distance_rate: OpenCV's ``minMarkerDistanceRate``: of two candidates
+            closer than this (fraction of the perimeter) OpenCV keeps only the outer one.
+            Its default 0.125 discards a small marker in favour of the outline of its own
+            quiet zone (0.02 m around a 0.10 m square is 1.8 px at 5 m), so it is low here.
+        appearance_decoder: stage 2 reads small codes by fitting predicted appearances
+            (:mod:`follower.perception.appearance`) instead of cell voting.
+        min_fit: minimum Pearson correlation of the best code's predicted appearance.
+        min_fit_margin: minimum lead of the best id over the best other id.
     """
 
     dictionary: str = "DICT_4X4_50"
@@ -73,6 +84,10 @@ class ArucoParams:
     max_border_errors_rate: float = 0.2
     error_correction_rate: float = 0.6
     small: PreprocessParams = field(default_factory=_default_small_preprocess)
+    min_marker_distance_rate: float = 0.05
+    appearance_decoder: bool = True
+    min_fit: float = 0.75
+    min_fit_margin: float = 0.03
 
     def validate(self) -> None:
         aruco_dictionary(self.dictionary)  # raises naming the field
@@ -109,7 +124,65 @@ class ArucoMarkerDetector:
             opencv.minCornerDistanceRate = 0.03
             opencv.minDistanceToBorder = 1
             opencv.errorCorrectionRate = float(self.params.error_correction_rate)
+            opencv.minMarkerDistanceRate = float(self.params.min_marker_distance_rate)
+        self._codes = flat_codes(self._code_models())
         self.detector = cv2.aruco.ArucoDetector(self.dictionary, opencv)
+
+    def _code_models(self) -> np.ndarray:
+        """(4 K, C, C) cell grids (0 black, 1 white) of every id, in the 4 rotations:
+        row 4 i + k is ``rot90(grid_i, k)``, whose printed top-left is the quad's corner
+        ``-k mod 4``."""
+        grids = [cv2.aruco.generateImageMarker(self.dictionary, i, self.cells, borderBits=1)
+                 for i in range(len(self.dictionary.bytesList))]
+        return np.array([np.rot90(g, k) for g in grids for k in range(4)], np.float32) / 255.0
+
+    def fit_quad(self, gray: np.ndarray, quad: np.ndarray):
+        """``(Detection or None, r)``: the code whose predicted appearance fits the quad best."""
+        r = score_codes(gray, quad, self._codes)
+        j = int(np.argmax(r))
+        marker_id, k = divmod(j, 4)
+        others = np.delete(r, np.arange(4 * marker_id, 4 * marker_id + 4))
+        margin = float(r[j] - (others.max() if others.size else -1.0))
+        if r[j] < self.params.min_fit or margin < self.params.min_fit_margin:
+            return None, float(r[j])
+        corners = np.roll(np.asarray(quad, float), k, axis=0)
+        return Detection(corners=corners, marker_id=int(marker_id), score=float(r[j])), float(
+            r[j])
+
+    def _small_stage_appearance(self, gray, rejected, known):
+        """Stage 2 on OpenCV's rejected candidates: fit, refine the promising, refit."""
+        found = []
+        quads = []
+        for quad in rejected or ():
+            quad = clockwise(np.asarray(quad, np.float32).reshape(4, 2))
+            sides = side_lengths(quad)
+            if cv2.contourArea(quad) < (1.2 * self.cells) ** 2:
+                continue  # under ~1.2 px per cell random codes fit the noise
+            if sides.min() >= self.params.small_below_px or sides.max() > 3.0 * (
+                    self.params.small_below_px) or cv2.contourArea(quad) > (
+                    self.params.small_below_px ** 2):
+                continue
+            if any(np.linalg.norm(quad.mean(axis=0) - c) < 3.0 for c in known):
+                continue
+            r = score_codes(gray, quad, self._codes)
+            quads.append((float(r.max()), quad))
+        quads.sort(key=lambda t: -t[0])
+        for r0, quad in quads[:3]:
+            if r0 < 0.3:
+                break
+            refined = refine_small_quad(gray, quad, int(self.params.small.upsample_factor))
+            best, best_r = self.fit_quad(gray, quad)
+            if refined is not None:
+                alt, alt_r = self.fit_quad(gray, refined)
+                if alt is not None and (best is None or alt_r > best_r):
+                    best = alt
+            if best is not None and not any(np.linalg.norm(best.centre() - c) < 3.0
+                                            for c in known):
+                found.append(best)
+                known.append(best.centre())
+                if self._is_target(best.marker_id):
+                    break
+        return found
 
     def _is_target(self, marker_id: int) -> bool:
         return not self.params.target_ids or marker_id in self.params.target_ids
@@ -156,8 +229,12 @@ class ArucoMarkerDetector:
                 detections.append(Detection(corners=quad.astype(float),
                                             marker_id=int(marker_id), score=1.0))
         candidates = len(detections) + (0 if rejected is None else len(rejected))
-        if self.params.small_markers and not any(self._is_target(d.marker_id)
-                                                 for d in detections):
+        if self.params.small_markers and self.params.appearance_decoder and not any(
+                self._is_target(d.marker_id) for d in detections):
+            known = [d.centre() for d in detections]
+            detections += self._small_stage_appearance(gray, rejected, known)
+        elif self.params.small_markers and not any(self._is_target(d.marker_id)
+                                                   for d in detections):
             known = [d.centre() for d in detections]
             for quad in find_quads(gray, self.params.small):
                 if np.min(side_lengths(quad)) >= self.params.small_below_px:

@@ -1,0 +1,196 @@
+"""Small markers: score a quad against predicted appearances (numpy/OpenCV only).
+
+A marker 9 px wide (0.10 m at 5 m, 512 px, 60 deg) has 1.5 px per code cell; warping
+such a patch to a larger square (what the large-marker paths do) smears cells and
+corner errors of half a pixel decide the outcome. Here the comparison is made the other
+way round, in the image: each model (a code's cell grid, or a template picture) is
+mapped through the candidate's homography onto the image pixels, each pixel's predicted
+value is the mean of the model over the pixel's footprint (``supersample`` x
+``supersample`` point samples, which is also what an aliasing renderer or a camera's
+pixel integration does), and the observed pixels are compared with the predictions by the
+Pearson correlation of eqs. 3.1-3.4:
+
+    p_k(x)  = (1 / s^2) sum_j  M_k(H^-1 (x + o_j))      predicted value of pixel x
+    r_k     = cov(o, p_k) / (std(o) std(p_k))           over the pixels of the quad
+
+The best model wins (maximum likelihood for Gaussian noise and an unknown gain and
+offset). Corners are then polished by coordinate ascent of ``r`` (each corner moved by
+a fraction of a pixel while that improves the fit), which absorbs the corner error
+that a 9 px contour leaves.
+
+Unit square of a quad: corner 0 -> (0, 0), corner 1 -> (1, 0), corner 2 -> (1, 1),
+corner 3 -> (0, 1) (u along the marker's top edge, v down its left edge).
+"""
+
+
+import cv2
+import numpy as np
+
+_UNIT = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], np.float64)
+
+
+def _offsets(supersample: int) -> np.ndarray:
+    s = int(supersample)
+    o = (np.arange(s) + 0.5) / s - 0.5
+    ox, oy = np.meshgrid(o, o)
+    return np.stack([ox.ravel(), oy.ravel()], axis=1)  # (s^2, 2) [px]
+
+
+def quad_samples(quad: np.ndarray, shape: tuple[int, int], *, supersample: int = 3,
+                 ring: float = 0.0):
+    """Pixels of a quad and the unit-square coordinates of their sub-pixel samples.
+
+    Args:
+        quad: (4, 2) corners [px] (pixel centres at integers).
+        shape: (height, width) of the image.
+        supersample: samples per pixel along each axis.
+        ring: also take pixels up to this far outside the square, in units of its side
+            (their outside samples fall in [-ring, 0) or (1, 1 + ring]).
+
+    Returns ``(ys, xs, uv)``: integer pixel rows and columns (n,), and (n, s^2, 2) unit
+    coordinates; pixels whose every sample is inside ``[-ring, 1 + ring]^2`` are kept
+    when ``ring > 0``, else pixels whose every sample is inside the square.
+    """
+    quad = np.asarray(quad, np.float64).reshape(4, 2)
+    H = cv2.getPerspectiveTransform(quad.astype(np.float32), _UNIT.astype(np.float32))
+    centre = quad.mean(axis=0)
+    if centre @ H[2, :2] + H[2, 2] < 0.0:
+        H = -H  # the homogeneous scale's sign: positive depth inside the quad
+    pad = 1.0 + ring * float(np.max(np.linalg.norm(np.roll(quad, -1, 0) - quad, axis=1)))
+    x0 = int(max(0, np.floor(quad[:, 0].min() - pad)))
+    x1 = int(min(shape[1] - 1, np.ceil(quad[:, 0].max() + pad)))
+    y0 = int(max(0, np.floor(quad[:, 1].min() - pad)))
+    y1 = int(min(shape[0] - 1, np.ceil(quad[:, 1].max() + pad)))
+    if x1 <= x0 or y1 <= y0:
+        return np.zeros(0, int), np.zeros(0, int), np.zeros((0, 1, 2))
+    ys, xs = np.mgrid[y0:y1 + 1, x0:x1 + 1]
+    ys, xs = ys.ravel(), xs.ravel()
+    offsets = _offsets(supersample)
+    pts = np.stack([xs, ys], axis=1)[:, None, :] + offsets[None, :, :]  # (n, s2, 2)
+    flat = pts.reshape(-1, 2)
+    den = flat @ H[2, :2] + H[2, 2]
+    u = (flat @ H[0, :2] + H[0, 2]) / den
+    v = (flat @ H[1, :2] + H[1, 2]) / den
+    uv = np.stack([u, v], axis=1).reshape(pts.shape)
+    lo, hi = -ring, 1.0 + ring
+    keep = np.all((uv >= lo) & (uv < hi), axis=(1, 2)) & np.all(den.reshape(
+        pts.shape[:2]) > 0.0, axis=1)
+    return ys[keep], xs[keep], uv[keep]
+
+
+def predict(models: np.ndarray, uv: np.ndarray, ring: float = 0.0,
+            outside: float = 1.0) -> np.ndarray:
+    """Predicted pixel values (K, n) of K models (K, S, S) at the samples ``uv`` (n, s2, 2).
+
+    Each model covers the unit square with S x S cells (nearest-cell lookup); samples in
+    the ring outside it read ``outside`` (the white quiet zone of a printed code).
+    """
+    models = np.asarray(models, np.float32)
+    size = models.shape[-1]
+    cells = np.floor(uv * size).astype(np.int64)
+    inside = np.all((cells >= 0) & (cells < size), axis=2)
+    cells = np.clip(cells, 0, size - 1)
+    index = cells[..., 1] * size + cells[..., 0]  # (n, s2)
+    flat = models.reshape(models.shape[0], -1)
+    values = flat[:, index]  # (K, n, s2)
+    if ring > 0.0 and not np.all(inside):
+        values = np.where(inside[None], values, np.float32(outside))
+    return values.mean(axis=2)
+
+
+def pearson_rows(observed: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+    """Pearson correlation (eqs. 3.1-3.4) of ``observed`` (n,) with each row of (K, n)."""
+    o = np.asarray(observed, np.float64)
+    p = np.asarray(predicted, np.float64)
+    o = o - o.mean()
+    p = p - p.mean(axis=1, keepdims=True)
+    so = np.sqrt(np.mean(o * o))
+    sp = np.sqrt(np.mean(p * p, axis=1))
+    cov = p @ o / o.size
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = cov / (so * sp)
+    return np.where((sp > 1e-9) & (so > 1e-9), r, 0.0)
+
+
+def score_models(gray: np.ndarray, quad: np.ndarray, models: np.ndarray, *,
+                 supersample: int = 3, ring: float = 0.0, outside: float = 1.0,
+                 min_pixels: int = 12) -> np.ndarray:
+    """Pearson correlation of the quad's pixels with each of K models; (K,) (zeros if the
+    quad covers fewer than ``min_pixels`` pixels)."""
+    ys, xs, uv = quad_samples(quad, gray.shape, supersample=supersample, ring=ring)
+    if ys.size < min_pixels:
+        return np.zeros(len(models))
+    observed = gray[ys, xs].astype(np.float64)
+    return pearson_rows(observed, predict(models, uv, ring, outside))
+
+
+def polish_corners(gray: np.ndarray, quad: np.ndarray, model: np.ndarray, *,
+                   step_px: float = 0.5, passes: int = 3, supersample: int = 3,
+                   ring: float = 0.0, outside: float = 1.0, max_move_px: float = 2.0):
+    """Coordinate ascent of the fit of one model (S, S) over the 8 corner coordinates.
+
+    Each pass tries moving each corner coordinate by +-step (halved every pass) and keeps
+    a move that raises the correlation. Returns ``(quad, r)``; corners move at most
+    ``max_move_px`` from where they started.
+    """
+    start = np.asarray(quad, np.float64).reshape(4, 2)
+    best = start.copy()
+    models = np.asarray(model, np.float32)[None]
+
+    def fit(q):
+        return float(score_models(gray, q, models, supersample=supersample, ring=ring,
+                                  outside=outside)[0])
+
+    best_r = fit(best)
+    step = float(step_px)
+    for _ in range(int(passes)):
+        for corner in range(4):
+            for axis in range(2):
+                for sign in (1.0, -1.0):
+                    trial = best.copy()
+                    trial[corner, axis] += sign * step
+                    if abs(trial[corner, axis] - start[corner, axis]) > max_move_px:
+                        continue
+                    r = fit(trial)
+                    if r > best_r:
+                        best, best_r = trial, r
+                        break
+        step *= 0.5
+    return best, best_r
+
+
+def cell_coverage(uv: np.ndarray, cells: int) -> np.ndarray:
+    """(n, cells^2 + 1) fraction of each pixel's samples in each cell of a cells x cells
+    grid over the unit square (row-major); the last column is the fraction outside it."""
+    n, s2, _ = uv.shape
+    ij = np.floor(uv * cells).astype(np.int64)
+    inside = np.all((ij >= 0) & (ij < cells), axis=2)
+    index = np.where(inside, ij[..., 1] * cells + ij[..., 0], cells * cells)
+    width = cells * cells + 1
+    flat = (np.arange(n)[:, None] * width + index).ravel()
+    return np.bincount(flat, minlength=n * width).reshape(n, width) / float(s2)
+
+
+def flat_codes(codes: np.ndarray, outside: float = 1.0) -> np.ndarray:
+    """(K, C^2 + 1) rows for :func:`score_codes`: the cells, then the ``outside`` value."""
+    k, c = codes.shape[0], codes.shape[-1]
+    return np.concatenate([np.asarray(codes, np.float64).reshape(k, c * c),
+                           np.full((k, 1), float(outside))], axis=1)
+
+
+def score_codes(gray: np.ndarray, quad: np.ndarray, codes: np.ndarray, *,
+                supersample: int = 3, ring: float = 0.1, outside: float = 1.0,
+                min_pixels: int = 12) -> np.ndarray:
+    """Pearson correlation of the quad's pixels with K cell-grid codes (K, C, C) in 0..1
+    (or their :func:`flat_codes` rows, precomputed).
+
+    Same prediction as :func:`predict` (samples in the ring read ``outside``), computed
+    as ``codes @ coverage^T`` (:func:`cell_coverage`), so K can be thousands.
+    """
+    ys, xs, uv = quad_samples(quad, gray.shape, supersample=supersample, ring=ring)
+    if ys.size < min_pixels:
+        return np.zeros(len(codes))
+    flat = codes if codes.ndim == 2 else flat_codes(codes, outside)
+    c = int(round(np.sqrt(flat.shape[1] - 1)))
+    predicted = flat @ cell_coverage(uv, c).T
+    return pearson_rows(gray[ys, xs].astype(np.float64), predicted)
