@@ -214,7 +214,7 @@ def refine_quad(gray: np.ndarray, quad: np.ndarray, params: PreprocessParams) ->
         refined = refine_small_quad(gray, quad, int(params.upsample_factor))
         return quad if refined is None else refined
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.01)
-    win = int(np.clip(side / 6.0, 2, 8))
+    win = int(np.clip(side / 12.0, 2, 4))  # a cell is side / 6: stay inside the border
     refined = quad.copy().reshape(-1, 1, 2)
     cv2.cornerSubPix(gray, refined, (win, win), (-1, -1), criteria)
     refined = refined.reshape(4, 2)
