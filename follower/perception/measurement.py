@@ -107,10 +107,15 @@ def exact_range_bearing(corners, size_m: float, camera_matrix: np.ndarray,
 
 def range_bearing(corners, size_m: float, camera_matrix: np.ndarray, width_px: int,
                   method: str = "exact") -> Measurement | None:
-    """Dispatch: ``method`` is ``"exact"`` (PnP + atan) or ``"thesis"`` (eqs. 3.5-3.8)."""
+    """Dispatch: ``method`` is ``"exact"`` (PnP + atan) or ``"thesis"`` (eqs. 3.5-3.8).
+
+    The thesis's image centre ``x_c`` is taken as the principal point ``K[0, 2]`` (255.5
+    for 512 px with pixel centres at integers, not ``w / 2``), so a marker on the optical
+    axis reads bearing 0 with both formula sets.
+    """
     K = np.asarray(camera_matrix, float)
     if method == "exact":
         return exact_range_bearing(corners, size_m, K)
     if method == "thesis":
-        return thesis_range_bearing(corners, size_m, K[0, 0], width_px)
+        return thesis_range_bearing(corners, size_m, K[0, 0], width_px, cx=K[0, 2])
     raise ValueError(f"measurement method must be 'exact' or 'thesis', got {method!r}")

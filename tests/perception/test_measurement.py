@@ -86,3 +86,16 @@ def test_rendered_frames_within_targets(bench):
             assert abs(math.degrees(m.bearing_rad - true_bearing)) < 0.5
             checked += 1
     assert checked == 12
+
+
+@pytest.mark.parametrize("method", ["exact", "thesis"])
+@pytest.mark.parametrize("distance_m", [0.8, 2.5, 6.0])
+def test_marker_on_optical_axis_reads_bearing_zero(method, distance_m):
+    # Facing the camera on the optical axis, above it (y_C < 0): image centre column cx.
+    R_facing = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    rvec, _ = cv2.Rodrigues(R_facing)
+    corners = _project(rvec, [0.0, -0.1, distance_m])
+    np.testing.assert_allclose(corners[:, 0].mean(), K[0, 2], atol=1e-9)
+    dut = range_bearing(corners, 0.1, K, 512, method)
+    np.testing.assert_allclose(dut.bearing_rad, 0.0, atol=1e-9)
+    assert K[0, 2] != 256.0  # the principal point is not w / 2 (pixel centres at integers)
