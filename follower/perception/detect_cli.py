@@ -26,7 +26,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--threshold", type=float, default=None,
                         help="correlation threshold (template only)")
     parser.add_argument("--annotate", metavar="DIR", default=None,
-                        help="write each image with the detections drawn into DIR")
+                        help="write each image with the detections drawn into DIR, as "
+                        "NNN_<name>_detections.png (NNN = the image's position in the "
+                        "arguments, so same-named images of different folders never "
+                        "overwrite each other)")
 
 
 def _detector(args):
@@ -35,6 +38,9 @@ def _detector(args):
     from follower.world.marker import load_template
 
     if args.aruco:
+        if args.threshold is not None:
+            raise UserError("--threshold: only valid with --template (the ArUco detector "
+                            "reads ids, it has no correlation threshold)")
         try:
             params = ArucoParams(dictionary=args.aruco,
                                  target_ids=[] if args.id is None else [args.id])
@@ -69,6 +75,11 @@ def annotate(image: np.ndarray, detections) -> np.ndarray:
     return out
 
 
+def annotated_name(index: int, path: Path) -> str:
+    """File name of the annotated copy of the ``index``-th input image (unique per run)."""
+    return f"{index:03d}_{path.stem}_detections.png"
+
+
 def run(args) -> int:
     detector = _detector(args)
     images = []
@@ -85,7 +96,7 @@ def run(args) -> int:
         except OSError as error:
             raise UserError(f"--annotate: {annotate_dir}: {error.strerror}") from None
     entries = []
-    for path, image in images:
+    for index, (path, image) in enumerate(images):
         result = detector.detect(image)
         detections = result.detections
         if args.aruco and args.id is not None:
@@ -99,7 +110,8 @@ def run(args) -> int:
             entry["corners"] = [[round(float(x), 3), round(float(y), 3)] for x, y in d.corners]
             entries.append(entry)
         if annotate_dir is not None:
-            cv2.imwrite(str(annotate_dir / (path.stem + "_detections.png")),
-                        annotate(image, detections))
+            target = annotate_dir / annotated_name(index, path)
+            if not cv2.imwrite(str(target), annotate(image, detections)):
+                raise UserError(f"--annotate: {target}: could not write")
     print(json.dumps(entries, indent=1))
     return 0
