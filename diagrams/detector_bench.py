@@ -7,8 +7,13 @@ evaluated. Each pose is rendered several times with a small seeded jitter of the
 (position, yaw, roll) and of the lighting (a photometric gain/offset and sensor noise applied
 to the rendered frame, since the renderer's lights are fixed at construction).
 
-Detection counts only when the detector reports the target (right id for ArUco) with a
-centre within a few pixels of the true projected centre.
+A frame counts as detected only when a reported target (any correlation match; the target
+id for ArUco) *is* the true marker: its centre (diagonal intersection) lies within
+``max(centre_tolerance_px, centre_tolerance_fraction * side)`` of the true projected centre
+and its mean side within ``side_tolerance_fraction`` of the true projected mean side (so the
+outline of the quiet zone, 1.4 times wider, does not count). Every other reported target
+is a false detection; they are counted per detector (``false_detections``, and the frames
+holding one, ``false_detection_frames``).
 
 ``follower bench-detectors [--quick] [--out DIR]`` writes ``results.json``, ``table.md``
 (thesis numbers beside ours) and ``detection_rate.png``.
@@ -25,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from follower.perception.detection import diagonal_intersection
+from follower.perception.preprocess import side_lengths
 from follower.sensors.camera import CameraParams, intrinsics
 from follower.world.marker import MarkerSpec
 
@@ -55,7 +62,11 @@ class BenchParams:
         jitter_offset: standard deviation of the photometric offset [grey levels].
         noise_sigma: sensor noise standard deviation [grey levels].
         stable_rate: detection rate that counts as stable (at a pose and all easier ones).
-        centre_tolerance_px: a detection counts if its centre is this close to the truth.
+        centre_tolerance_px: smallest centre tolerance of a true detection [px].
+        centre_tolerance_fraction: centre tolerance as a fraction of the true mean side
+            (the larger of the two applies).
+        side_tolerance_fraction: a true detection's mean side is within this fraction of
+            the true projected mean side.
         seed: seed of all jitter.
     """
 
@@ -70,7 +81,9 @@ class BenchParams:
     jitter_offset: float = 6.0
     noise_sigma: float = 2.0
     stable_rate: float = 0.95
-    centre_tolerance_px: float = 4.0
+    centre_tolerance_px: float = 3.0
+    centre_tolerance_fraction: float = 0.25
+    side_tolerance_fraction: float = 0.25
     seed: int = 0
 
 
@@ -213,11 +226,32 @@ def _jitter_frame(rgba: np.ndarray, rng: np.random.Generator, params: BenchParam
     return out
 
 
-def _project_centre(X_WM, camera: CameraParams) -> np.ndarray:
+def project_corners(X_WM, camera: CameraParams, size_m: float) -> np.ndarray:
+    """True image corners (4, 2) [px] of the black square at ``X_WM``, documented order
+    (top-left, top-right, bottom-right, bottom-left of the printed marker)."""
     X_CM = camera_pose_in_world().inverse() @ X_WM
-    p = X_CM.translation()
+    h = 0.5 * size_m
     fx, fy, cx, cy = intrinsics(camera)
-    return np.array([cx + fx * p[0] / p[2], cy + fy * p[1] / p[2]])
+    corners = []
+    for p_M in ([-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]):
+        p = X_CM.multiply(np.array(p_M))
+        corners.append([cx + fx * p[0] / p[2], cy + fy * p[1] / p[2]])
+    return np.array(corners)
+
+
+def matches_truth(corners, true_corners, params: BenchParams) -> bool:
+    """True if a reported quad is the true marker (centre and size, see the module doc)."""
+    corners = np.asarray(corners, float)
+    true_corners = np.asarray(true_corners, float)
+    if corners.shape != (4, 2) or not np.all(np.isfinite(corners)):
+        return False
+    true_side = float(np.mean(side_lengths(true_corners)))
+    side = float(np.mean(side_lengths(corners)))
+    tolerance = max(params.centre_tolerance_px, params.centre_tolerance_fraction * true_side)
+    offset = np.linalg.norm(diagonal_intersection(corners) - diagonal_intersection(
+        true_corners))
+    return bool(offset <= tolerance and abs(side / true_side - 1.0)
+                <= params.side_tolerance_fraction)
 
 
 def make_detectors(marker: MarkerSpec):
@@ -233,13 +267,19 @@ def make_detectors(marker: MarkerSpec):
     }
 
 
-def _found(result, name: str, marker: MarkerSpec, truth_px, tolerance_px: float) -> bool:
+def score_frame(result, name: str, marker: MarkerSpec, true_corners,
+                params: BenchParams) -> tuple[bool, int]:
+    """``(detected, false)``: whether a reported target is the true marker, and how many
+    reported targets are not (ArUco: only the target id is a reported target)."""
+    detected, false = False, 0
     for d in result.detections:
         if name == "aruco" and d.marker_id != marker.aruco_id:
             continue
-        if np.linalg.norm(d.centre() - truth_px) <= tolerance_px:
-            return True
-    return False
+        if matches_truth(d.corners, true_corners, params):
+            detected = True
+        else:
+            false += 1
+    return detected, false
 
 
 def stable_limit(values, rates, stable_rate: float) -> float:
@@ -269,6 +309,8 @@ def sweep(bench: BenchDiagram, params: BenchParams, marker: MarkerSpec,
     poses = [("distance", d, 0.0) for d in params.distances_m]
     poses += [("yaw", params.yaw_sweep_distance_m, y) for y in params.yaws_deg]
     counts = {}
+    false = dict.fromkeys(detectors, 0)
+    false_frames = dict.fromkeys(detectors, 0)
     for kind, distance, yaw_deg in poses:
         hits = dict.fromkeys(detectors, 0)
         for _ in range(params.frames_per_pose):
@@ -282,11 +324,14 @@ def sweep(bench: BenchDiagram, params: BenchParams, marker: MarkerSpec,
             rgba = bench.render_rgba()
             render_times.append(time.perf_counter() - start)
             frame = _jitter_frame(rgba, rng, params)
-            truth = _project_centre(X_WM, camera)
+            truth = project_corners(X_WM, camera, marker.size_m)
             for name, detector in detectors.items():
                 result = detector.detect(frame)
                 times[name].append(result.time_s)
-                hits[name] += _found(result, name, marker, truth, params.centre_tolerance_px)
+                detected, wrong = score_frame(result, name, marker, truth, params)
+                hits[name] += detected
+                false[name] += wrong
+                false_frames[name] += wrong > 0
         for name in detectors:
             rates[name][kind].append(hits[name] / params.frames_per_pose)
         counts[(kind, distance, yaw_deg)] = hits
@@ -300,6 +345,9 @@ def sweep(bench: BenchDiagram, params: BenchParams, marker: MarkerSpec,
             "stable_yaw_deg": stable_limit(params.yaws_deg, y_rates, params.stable_rate),
             "ms_per_frame": 1e3 * float(np.median(times[name])),
             "ms_per_frame_mean": 1e3 * float(np.mean(times[name])),
+            "false_detections": int(false[name]),
+            "false_detection_frames": int(false_frames[name]),
+            "frames": len(times[name]),
             "distance_rates": d_rates,
             "yaw_rates": y_rates,
         }
@@ -325,11 +373,17 @@ def table_markdown(results: dict) -> str:
                      f"{_fmt(ours['correlation'][key], digits)} | "
                      f"{_fmt(THESIS_TABLE['aruco'][key], digits)} | "
                      f"{_fmt(ours['aruco'][key], digits)} |")
+    corr, aruco = ours["correlation"], ours["aruco"]
+    lines.append(f"| false detections [frames] | - | {corr['false_detection_frames']} / "
+                 f"{corr['frames']} | - | {aruco['false_detection_frames']} / "
+                 f"{aruco['frames']} |")
     lines.append("")
     lines.append(f"Render time per 512 x 512 frame: {results['render_ms_per_frame']:.1f} ms. "
                  "Stable = at least 95 % of jittered frames detected there and at every nearer "
                  "distance (smaller yaw); yaw sweep at "
-                 f"{results['params']['yaw_sweep_distance_m']} m.")
+                 f"{results['params']['yaw_sweep_distance_m']} m. A detection counts only if "
+                 "it is the true marker (centre and size); false detections = frames with a "
+                 "reported target that is not.")
     return "\n".join(lines) + "\n"
 
 
