@@ -1,10 +1,11 @@
 # The thesis's park (SPEC §5, figs. 5.7-5.8): a scripted person wearing the target marker
 # walks a fixed path straight through obstacles (as in the thesis: people pass through
-# objects, here the table); two passers-by; flowers, a table, a tree whose low foliage hides
-# the marker while she rounds it, an armchair and a pillar. The hard parts: the sharp right
-# turn at (5.5, 0) with the marker far from facing the camera, the table she walks through,
-# `bob` stepping between robot and target, the narrow gap between the tree and `carol`, who
-# stands beside it, and the foliage on the inside of the corner at (9.0, -6.5).
+# objects, here the table); two passers-by; flowers, a table, a tree, an armchair and a
+# pillar. The hard parts: the sharp right turn at (5.5, 0) with the marker far from facing
+# the camera, the table she walks through, `bob` stepping between robot and target, the
+# narrow gap (1 m) between the tree trunk and `carol`, who stands beside it, and a low branch
+# of the tree hanging over the path after the corner at (9.0, -6.5), whose leaves hide the
+# marker for a while.
 # The robot follows with the whole pipeline (no `robot.drive` script): camera -> ArUco ->
 # Kalman tracker -> lidar + VFH+ -> two PIDs -> wheels.
 name: thesis_park
@@ -42,7 +43,7 @@ passers_by:
     shirt_rgba: [0.85, 0.3, 0.55, 1.0]
   - name: carol        # walks up to the tree and stands there: the narrow gap
     path:
-      waypoints_m: [[10.8, -4.0], [9.55, -6.7]]
+      waypoints_m: [[10.8, -3.5], [9.12, -5.22]]
       speed_mps: 0.8
       start_time_s: 0.0
     shirt_rgba: [0.95, 0.55, 0.75, 1.0]
@@ -56,12 +57,12 @@ obstacles:
      rgba: [0.55, 0.55, 0.55, 1.0]}
   - {name: table, shape: box, size_m: [1.2, 0.8, 0.75], xy_m: [5.8, -2.0],
      rgba: [0.55, 0.35, 0.2, 1.0]}
-  - {name: tree_trunk, shape: cylinder, size_m: [0.15, 3.0], xy_m: [8.1, -6.2],
+  - {name: tree_trunk, shape: cylinder, size_m: [0.15, 3.0], xy_m: [7.93, -5.85],
      rgba: [0.4, 0.26, 0.13, 1.0]}
-  - {name: tree_foliage, shape: sphere, size_m: [0.55], xy_m: [8.1, -6.2], z_m: 1.3,
-     rgba: [0.2, 0.55, 0.2, 1.0], solid: false}
-  - {name: tree_crown, shape: sphere, size_m: [1.2], xy_m: [8.1, -6.2], z_m: 3.0,
+  - {name: tree_crown, shape: sphere, size_m: [1.2], xy_m: [7.93, -5.85], z_m: 3.0,
      rgba: [0.2, 0.5, 0.2, 1.0], solid: false}
+  - {name: tree_foliage, shape: sphere, size_m: [0.5], xy_m: [7.35, -7.3], z_m: 1.3,
+     rgba: [0.2, 0.55, 0.2, 1.0], solid: false}   # a low branch hanging over the path
   - {name: armchair, shape: box, size_m: [0.8, 0.8, 0.9], xy_m: [9.8, -5.0], yaw_deg: 20,
      rgba: [0.6, 0.1, 0.1, 1.0]}
   - {name: pillar, shape: cylinder, size_m: [0.25, 2.5], xy_m: [4.6, -6.9],

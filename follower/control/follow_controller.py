@@ -20,10 +20,13 @@ The speed is also capped by a braking curve, ``v <= sqrt(2 a_brake (e_d + margin
 camera, detector and tracker see a stop late, and a robot that cannot stop in time ends up
 too close. ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
-COASTING: follow the prediction. LOST (SPEC §1.1 rule 2): go to where the target was last
-estimated (the same law without feed-forward, at most ``search_speed_mps``); once within the
-reference distance of it, turn on the spot towards the side where it was last seen, at
-``search_omega_radps``, until the tracker re-acquires it.
+COASTING: follow the prediction. LOST (SPEC §1.1 rule 2), in two phases: first go to where
+the target was last seen (the tracker's lost estimate), to within ``search_arrive_m``,
+round obstacles like any other goal, without feed-forward and at most ``search_speed_mps``;
+then (or at once, if every direction is blocked) turn on the spot towards the side where it
+was last seen, at ``search_omega_radps``, until the tracker re-acquires it. The turn is
+latched until the target is found: a steady turn sweeps the whole circle, while going back
+and forth between approaching and turning would not.
 """
 
 import math
@@ -49,6 +52,8 @@ class FollowParams:
             it stops; backing up blind to the planner can hit what is behind).
         search_omega_radps: turn rate while the target is lost.
         search_speed_mps: top speed while going to the last estimate of a lost target.
+        search_arrive_m: a lost target's last position is approached to within this, then
+            the robot turns on the spot.
         braking_decel_mps2: the speed is capped at sqrt(2 a (e_d + margin)), the speed from
             which the robot can still stop ``braking_margin_m`` inside the reference distance
             when the target stops dead (0 disables the cap).
@@ -76,6 +81,7 @@ class FollowParams:
     max_reverse_mps: float = 0.0
     search_omega_radps: float = 0.6
     search_speed_mps: float = 0.5
+    search_arrive_m: float = 0.5
     braking_decel_mps2: float = 1.2
     braking_margin_m: float = 0.2
     velocity_feedforward: bool = True
@@ -92,7 +98,8 @@ class FollowParams:
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"FollowParams.{name} must be > 0, got {value}")
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
-                     "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s"):
+                     "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
+                     "search_arrive_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -108,6 +115,7 @@ class FollowMemory:
     bearing_E: float = 0.0
     last_bearing_rad: float = 0.0
     active: bool = False  # False: the next PID step starts without a derivative kick
+    search_turning: bool = False  # lost, arrived (or blocked): turning on the spot
 
 
 def follow_step(*, distance_m: float, bearing_rad: float, status: int,
@@ -131,19 +139,24 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     finite = math.isfinite(distance_m) and math.isfinite(bearing_rad)
     if range_m is None or not math.isfinite(range_m):
         range_m = distance_m
-    searching = status == LOST and finite and range_m > params.reference_distance_m
+    turning = False
+    if status == LOST and finite:
+        blocked = not (math.isfinite(speed_factor) and speed_factor > 0.0)
+        turning = memory.search_turning or range_m <= params.search_arrive_m or blocked
+    searching = status == LOST and finite and not turning
     if status not in (TRACKING, COASTING) and not searching or not finite:
         omega = 0.0
         if status == LOST:
             omega = math.copysign(params.search_omega_radps, memory.last_bearing_rad or 1.0)
-        return 0.0, omega, FollowMemory(last_bearing_rad=memory.last_bearing_rad)
+        return 0.0, omega, FollowMemory(last_bearing_rad=memory.last_bearing_rad,
+                                         search_turning=turning)
     e_d = distance_m - params.reference_distance_m
     e_phi = bearing_rad - params.reference_bearing_rad
-    if searching:
-        e_d = range_m - params.reference_distance_m
     if not free_way and math.isfinite(steering_rad):
         e_phi = steering_rad
         e_d = range_m - params.reference_distance_m
+    if searching:
+        e_d = range_m - params.search_arrive_m
     d_gains, b_gains = params.distance_pid, params.bearing_pid
     previous_dE = memory.distance_E if memory.active else dead_band(e_d, d_gains.dead_band)
     previous_bE = memory.bearing_E if memory.active else dead_band(e_phi, b_gains.dead_band)

@@ -38,7 +38,7 @@ class FollowController(LeafSystem):
         params: references, PID gains, search rate, period (:class:`FollowParams`).
 
     Update every ``period_s``: :func:`follower.control.follow_controller.follow_step`;
-    state ``[v, omega, I_d, E_d, I_phi, E_phi, last_phi, active]``.
+    state ``[v, omega, I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]``.
     """
 
     def __init__(self, params: FollowParams | None = None):
@@ -53,7 +53,7 @@ class FollowController(LeafSystem):
         self._target = self.DeclareVectorInputPort("target_estimate", 4)
         self._pose = self.DeclareVectorInputPort("pose_estimate", 3)
         self._command = self.DeclareDiscreteState(2)
-        self._memory = self.DeclareDiscreteState(6)
+        self._memory = self.DeclareDiscreteState(7)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._params.period_s, offset_sec=self._params.offset_s,
             update=self._update)
@@ -67,7 +67,8 @@ class FollowController(LeafSystem):
         d, phi = self._range_bearing.Eval(context)
         m = context.get_discrete_state(self._memory).get_value()
         memory = FollowMemory(distance_integral=m[0], distance_E=m[1], bearing_integral=m[2],
-                              bearing_E=m[3], last_bearing_rad=m[4], active=bool(m[5]))
+                              bearing_E=m[3], last_bearing_rad=m[4], active=bool(m[5]),
+                              search_turning=bool(m[6]))
         p = self._params
         target = self._target.Eval(context)
         pose = self._pose.Eval(context)
@@ -88,7 +89,8 @@ class FollowController(LeafSystem):
         discrete_state.get_mutable_vector(self._command).set_value([v, omega])
         discrete_state.get_mutable_vector(self._memory).set_value(np.array([
             memory.distance_integral, memory.distance_E, memory.bearing_integral,
-            memory.bearing_E, memory.last_bearing_rad, float(memory.active)]))
+            memory.bearing_E, memory.last_bearing_rad, float(memory.active),
+            float(memory.search_turning)]))
 
 
 def _status_value(value: float) -> int:

@@ -166,19 +166,20 @@ def test_lost_far_away_drives_towards_it_at_most_search_speed():
     np.testing.assert_allclose(omega, KP_B * (0.2 - E0_B))
     # Searching does not move the side to search on: that is where it was last *seen*.
     assert memory.active and memory.last_bearing_rad == FollowMemory().last_bearing_rad
-    # Below the search speed the PID demand is kept as is.
-    v, _, _ = step(d=1.3, status=LOST)
-    np.testing.assert_allclose(v, KP_D * (0.3 - E0_D))
-    assert v < P.search_speed_mps
+    # It goes to within search_arrive_m of the last estimate; below the search speed the
+    # PID demand is kept as is.
+    v, _, memory = step(d=P.search_arrive_m + 0.4, status=LOST)
+    np.testing.assert_allclose(v, KP_D * (0.4 - E0_D))
+    assert v < P.search_speed_mps and not memory.search_turning
 
 
 @pytest.mark.parametrize("last_bearing, sign", [(0.4, 1.0), (-0.3, -1.0), (0.0, 1.0)])
 def test_lost_near_turns_on_the_spot_towards_the_side_last_seen(last_bearing, sign):
     memory = FollowMemory(last_bearing_rad=last_bearing, active=True, distance_integral=0.3)
-    v, omega, new = step(d=0.8, phi=-0.1, status=LOST, memory=memory)
+    v, omega, new = step(d=0.8 * P.search_arrive_m, phi=-0.1, status=LOST, memory=memory)
     assert v == 0.0
     assert omega == sign * P.search_omega_radps
-    assert new.last_bearing_rad == last_bearing and not new.active
+    assert new.last_bearing_rad == last_bearing and not new.active and new.search_turning
     assert new.distance_integral == 0.0  # the PIDs start afresh at re-acquisition
 
 
@@ -186,9 +187,19 @@ def test_lost_search_remembers_the_side_of_the_last_estimate():
     memory = FollowMemory()
     _, _, memory = step(d=2.0, phi=-0.6, status=TRACKING, memory=memory)
     _, _, memory = step(d=1.5, phi=-0.5, status=LOST, memory=memory)  # going there
-    for _ in range(3):  # arrived: turns right, where it was last seen, every step
-        v, omega, memory = step(d=0.9, phi=0.0, status=LOST, memory=memory)
-        assert v == 0.0 and omega == -P.search_omega_radps
+    assert not memory.search_turning
+    for d in (0.4, 0.9, 2.0):  # arrived: turns right, where it was last seen, every step,
+        v, omega, memory = step(d=d, phi=0.0, status=LOST, memory=memory)  # latched
+        assert v == 0.0 and omega == -P.search_omega_radps and memory.search_turning
+    # Found again: the latch is released.
+    _, _, memory = step(d=1.2, phi=0.1, status=TRACKING, memory=memory)
+    assert not memory.search_turning
+
+
+def test_lost_with_every_direction_blocked_turns_at_once():
+    v, omega, memory = step(d=3.0, phi=0.3, status=LOST, speed_factor=0.0, free_way=False,
+                            memory=FollowMemory(last_bearing_rad=0.2))
+    assert v == 0.0 and omega == P.search_omega_radps and memory.search_turning
 
 
 def test_lost_with_no_estimate_turns_on_the_spot():

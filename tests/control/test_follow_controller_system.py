@@ -48,7 +48,7 @@ def update(dut, context):
 
 def memory_vector(m: FollowMemory) -> np.ndarray:
     return np.array([m.distance_integral, m.distance_E, m.bearing_integral, m.bearing_E,
-                     m.last_bearing_rad, float(m.active)])
+                     m.last_bearing_rad, float(m.active), float(m.search_turning)])
 
 
 def test_ports_have_the_documented_names_and_sizes():
@@ -88,7 +88,7 @@ def test_default_state_is_zero_and_inactive():
     context = dut.CreateDefaultContext()
     assert context.num_discrete_state_groups() == 2
     np.testing.assert_allclose(context.get_discrete_state(0).CopyToVector(), [0, 0])
-    np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(), np.zeros(6))
+    np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(), np.zeros(7))
 
 
 CASES = {
