@@ -189,6 +189,9 @@ def _add_follow_stages(builder, world: World, odometry, drive_params: DiffDriveP
         ("direction_rad", "free_way", "speed_factor"))
     log(controller.GetOutputPort("velocity_command"), "controller.command",
         ("v_mps", "omega_radps"))
+    log(lidar.GetOutputPort("scan"), "lidar.scan",
+        tuple(f"range_{k:03d}_m" for k in range(lidar_params.num_beams)),
+        period_s=1.0 / lidar_params.rate_hz)
     return command
 
 
@@ -208,8 +211,8 @@ def build(scene: Scene, *, asset_dir: Path, meshcat: Meshcat | None = None,
     plant = world.plant
     out = FollowDiagram(diagram=None, world=world)
 
-    def log(port, name, fields):
-        logger = LogVectorOutput(port, builder, log_period_s)
+    def log(port, name, fields, period_s=log_period_s):
+        logger = LogVectorOutput(port, builder, period_s)
         logger.set_name(f"log_{name}")
         out.loggers[name] = (logger, tuple(fields))
 
