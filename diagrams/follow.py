@@ -1,15 +1,19 @@
-"""The follow diagram: the world of a scene, the robot's drive, its odometry, the loggers.
+"""The follow diagram: the world of a scene, the robot's stages, the loggers.
 
-``build(scene, ...)`` wires::
+``build(scene, ...)`` wires, when the robot follows (:meth:`Scene.follows`)::
+
+    RgbdSensor -> MarkerDetector -> TargetTracker ---------------------+
+    plant.robot_state -> wheel angle selector -> Odometry -> pose_estimate (to all three)
+    scene_graph.query_object -> Lidar2d -> VfhPlanner <- target_estimate
+    TargetTracker + VfhPlanner -> FollowController -> DiffDriveCommand -> plant.robot_desired_state
+
+and otherwise (a scripted ``robot.drive``)::
 
     TrajectorySource (scripted v, omega) -> DiffDriveCommand -> plant.robot_desired_state
-    plant.robot_state -> wheel angle selector -> Odometry -> pose_estimate
-    plant.body_poses -> PlanarPoseOfBodies (ground truth, W)      -> loggers
-    scene_graph.query_object -> ClearanceMonitor                  -> logger
-    scene_graph -> MeshcatVisualizer (optional)
 
-Until the follow stages land, the robot drives the scene's scripted (v, omega) profile.
-``run(args)`` is ``follower run SCENE``: simulate, record, export the HTML replay.
+and in both: ground truth in W (PlanarPoseOfBodies), ClearanceMonitor, the loggers, and
+optionally a MeshcatVisualizer. ``run(args)`` is ``follower run SCENE``: simulate, record,
+export the HTML replay.
 """
 
 import dataclasses
@@ -26,12 +30,16 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
-from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain, TrajectorySource
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    TrajectorySource,
+)
 from pydrake.trajectories import PiecewisePolynomial
-from pydrake.visualization import AddDefaultVisualization  # noqa: F401  (kept for users)
 
 from follower.control.diff_drive import DiffDriveParams
 from follower.control.diff_drive_system import DiffDriveCommand
@@ -180,8 +188,6 @@ def _add_follow_stages(builder, world: World, odometry, drive_params: DiffDriveP
     log(tracker.GetOutputPort("track_status"), "tracker.status", ("status",))
     log(tracker.GetOutputPort("target_range_bearing"), "tracker.range_bearing",
         ("distance_m", "bearing_rad"))
-    from pydrake.systems.primitives import Multiplexer
-
     steering = builder.AddNamedSystem("planner_mux", Multiplexer([1, 1, 1]))
     for k, name in enumerate(("steering_direction", "free_way", "speed_factor")):
         builder.Connect(planner.GetOutputPort(name), steering.get_input_port(k))
@@ -243,8 +249,6 @@ def build(scene: Scene, *, asset_dir: Path, meshcat: Meshcat | None = None,
     truth = builder.AddSystem(PlanarPoseOfBodies([b for _, b in tracked], world.X_SW, points))
     truth.set_name("ground_truth")
     builder.Connect(plant.get_body_poses_output_port(), truth.GetInputPort("body_poses"))
-    from pydrake.systems.primitives import Demultiplexer
-
     split = builder.AddSystem(Demultiplexer([3] * len(tracked)))
     split.set_name("ground_truth_split")
     builder.Connect(truth.GetOutputPort("poses"), split.get_input_port())
@@ -519,5 +523,4 @@ def run(args) -> int:
     return 0
 
 
-__all__ = ["build", "simulate", "FollowDiagram", "RunResult", "add_arguments", "run",
-           "RigidTransform"]
+__all__ = ["build", "simulate", "FollowDiagram", "RunResult", "add_arguments", "run"]
