@@ -194,3 +194,132 @@ def score_codes(gray: np.ndarray, quad: np.ndarray, codes: np.ndarray, *,
     c = int(round(np.sqrt(flat.shape[1] - 1)))
     predicted = flat @ cell_coverage(uv, c).T
     return pearson_rows(gray[ys, xs].astype(np.float64), predicted)
+
+
+class SmoothModel:
+    """A model (S, S) on a fine canvas, for sub-pixel corner fitting by Gauss-Newton.
+
+    The unit square plus a ring of ``ring`` (in units of the side) reading ``outside`` is
+    drawn at ``px_per_unit`` canvas pixels per side (nearest model cell). For a candidate
+    ``side_px`` wide, the canvas is blurred by a Gaussian of the pixel footprint (the box
+    of width ``px_per_unit / side_px`` canvas pixels has sigma ``w / sqrt(12)``) plus
+    ``blur_px`` image pixels of optics, so that bilinear samples at the pixel centres
+    predict the observed pixels and are differentiable in the corners.
+    """
+
+    def __init__(self, model: np.ndarray, *, ring: float = 0.1, outside: float = 1.0,
+                 px_per_unit: int = 48, blur_px: float = 0.35):
+        model = np.asarray(model, np.float32)
+        if model.ndim != 2 or model.shape[0] != model.shape[1]:
+            raise ValueError(f"SmoothModel: model must be square (S, S), got {model.shape}")
+        scale = float(model.max() - model.min())
+        self.model = (model - model.min()) / (scale if scale > 0 else 1.0)
+        self.outside = float(outside) if scale > 0 else 0.0
+        self.ring = float(ring)
+        self.ppu = int(px_per_unit)
+        self.blur_px = float(blur_px)
+        pad = int(round(self.ring * self.ppu))
+        self.pad = pad
+        core = cv2.resize(self.model, (self.ppu, self.ppu), interpolation=cv2.INTER_NEAREST)
+        self.canvas = cv2.copyMakeBorder(core, pad, pad, pad, pad, cv2.BORDER_CONSTANT,
+                                         value=self.outside)
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def at_scale(self, side_px: float):
+        """``(canvas, d/du, d/dv)`` blurred for a candidate ``side_px`` wide (cached per
+        quarter pixel); derivatives per unit of u, v."""
+        key = int(round(4.0 * side_px))
+        if key not in self._cache:
+            per_px = self.ppu / max(side_px, 1.0)  # canvas px per image px
+            sigma = per_px * np.sqrt(1.0 / 12.0 + self.blur_px ** 2)
+            blurred = cv2.GaussianBlur(self.canvas, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+            gv, gu = np.gradient(blurred)
+            self._cache[key] = (blurred, (gu * self.ppu).astype(np.float32),
+                                (gv * self.ppu).astype(np.float32))
+        return self._cache[key]
+
+    def to_canvas(self, uv: np.ndarray) -> np.ndarray:
+        """Canvas pixel coordinates of unit-square points (n, 2)."""
+        return (uv * self.ppu + self.pad - 0.5).astype(np.float32)
+
+
+def _map_unit(H: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    den = pts @ H[2, :2] + H[2, 2]
+    return np.stack([(pts @ H[0, :2] + H[0, 2]) / den, (pts @ H[1, :2] + H[1, 2]) / den],
+                    axis=1)
+
+
+def _homography(quad: np.ndarray) -> np.ndarray:
+    return cv2.getPerspectiveTransform(np.asarray(quad, np.float32), _UNIT.astype(np.float32))
+
+
+def fit_corners(gray: np.ndarray, quad: np.ndarray, model: SmoothModel, *,
+                iterations: int = 4, max_move_px: float = 1.5, min_pixels: int = 12):
+    """Gauss-Newton fit of the 8 corner coordinates, a gain and an offset to the pixels.
+
+    Residual over a fixed set of pixels ``x`` (those inside the square and its ring at the
+    starting corners):
+
+        e(x) = o(x) - (a p(H_q^-1 x) + b),    p = the blurred model (:class:`SmoothModel`)
+
+    with the Jacobian in the corners by the chain rule (model gradient, bilinear) times
+    the numerical derivative of the unit coordinates in each corner coordinate. Damped
+    steps (Levenberg-Marquardt); corners move at most ``max_move_px`` from the start.
+    Returns ``(quad, r)``, ``r`` the Pearson correlation of the pixels with the fitted
+    prediction (eqs. 3.1-3.4), or ``(quad, 0.0)`` if the quad covers too few pixels.
+    """
+    start = np.asarray(quad, np.float64).reshape(4, 2)
+    ring = model.ring
+    ys, xs, _ = quad_samples(start, gray.shape, supersample=1, ring=ring)
+    if ys.size < min_pixels:
+        return start, 0.0
+    observed = gray[ys, xs].astype(np.float64)
+    pts = np.stack([xs, ys], axis=1).astype(np.float64)
+    side = float(np.mean(np.linalg.norm(np.roll(start, -1, 0) - start, axis=1)))
+    canvas, gu, gv = model.at_scale(side)
+
+    def predict_at(q):
+        uv = _map_unit(_homography(q), pts)
+        c = model.to_canvas(uv)
+        mx, my = c[:, 0].reshape(1, -1), c[:, 1].reshape(1, -1)
+        p = cv2.remap(canvas, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return uv, p.ravel().astype(np.float64), mx, my
+
+    def pearson_of(p):
+        return float(pearson_rows(observed, p[None])[0])
+
+    q = start.copy()
+    uv, p, mx, my = predict_at(q)
+    r = pearson_of(p)
+    lam = 1e-3
+    eps = 1e-2
+    # d(u, v) / d(corner coordinate) at the start (n, 8, 2), kept for all steps: the
+    # corners move a fraction of a pixel.
+    duv_dq = np.empty((pts.shape[0], 8, 2))
+    for k in range(8):
+        qk = q.copy()
+        qk.flat[k] += eps
+        duv_dq[:, k, :] = (_map_unit(_homography(qk), pts) - uv) / eps
+    for _ in range(int(iterations)):
+        A = np.stack([p, np.ones_like(p)], axis=1)
+        (a, b), *_ = np.linalg.lstsq(A, observed, rcond=None)
+        if not a > 0.0:
+            break
+        du = cv2.remap(gu, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
+        dv = cv2.remap(gv, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
+        J = np.empty((pts.shape[0], 10))
+        J[:, :8] = a * (du[:, None] * duv_dq[:, :, 0] + dv[:, None] * duv_dq[:, :, 1])
+        J[:, 8], J[:, 9] = p, 1.0
+        e = observed - (a * p + b)
+        JtJ = J.T @ J
+        step = np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ) + 1e-9), J.T @ e)
+        trial = q + step[:8].reshape(4, 2)
+        trial = start + np.clip(trial - start, -max_move_px, max_move_px)
+        uv_t, p_t, mx_t, my_t = predict_at(trial)
+        r_t = pearson_of(p_t)
+        if r_t > r:
+            q, uv, p, mx, my, r = trial, uv_t, p_t, mx_t, my_t, r_t
+            lam = max(lam * 0.3, 1e-6)
+        else:
+            lam *= 10.0
+    return q, r

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from follower.perception.appearance import flat_codes, score_codes
+from follower.perception.appearance import SmoothModel, fit_corners, flat_codes, score_codes
 from follower.perception.detection import Detection, DetectionResult
 from follower.perception.preprocess import (
     PreprocessParams,
@@ -69,6 +69,13 @@ class ArucoParams:
             (:mod:`follower.perception.appearance`) instead of cell voting.
         min_fit: minimum Pearson correlation of the best code's predicted appearance.
         min_fit_margin: minimum lead of the best id over the best other id.
+        corner_fit: stage 2 fits the corners of the ``fit_candidates`` best small
+            candidates for each of the ``fit_ids`` best codes of the quick appearance fit
+            (Gauss-Newton, :func:`follower.perception.appearance.fit_corners`, with
+            ``fit_iterations`` steps over the square and a ring of ``fit_ring`` sides of
+            quiet zone) and keeps the best code if its fit is >= ``min_fitted`` and leads
+            the other fitted codes by ``min_fitted_margin`` (overrides
+            ``appearance_decoder``).
     """
 
     dictionary: str = "DICT_4X4_50"
@@ -88,6 +95,13 @@ class ArucoParams:
     appearance_decoder: bool = True
     min_fit: float = 0.75
     min_fit_margin: float = 0.03
+    corner_fit: bool = True
+    fit_candidates: int = 2
+    fit_ids: int = 3
+    fit_iterations: int = 4
+    fit_ring: float = 0.15
+    min_fitted: float = 0.88
+    min_fitted_margin: float = 0.02
 
     def validate(self) -> None:
         aruco_dictionary(self.dictionary)  # raises naming the field
@@ -125,6 +139,10 @@ class ArucoMarkerDetector:
             opencv.minDistanceToBorder = 1
             opencv.errorCorrectionRate = float(self.params.error_correction_rate)
             opencv.minMarkerDistanceRate = float(self.params.min_marker_distance_rate)
+        self._grids = [cv2.aruco.generateImageMarker(self.dictionary, i, self.cells,
+                                                     borderBits=1).astype(np.float32) / 255.0
+                       for i in range(len(self.dictionary.bytesList))]
+        self._smooth: dict[int, SmoothModel] = {}
         self._codes = flat_codes(self._code_models())
         self.detector = cv2.aruco.ArucoDetector(self.dictionary, opencv)
 
@@ -148,6 +166,66 @@ class ArucoMarkerDetector:
         corners = np.roll(np.asarray(quad, float), k, axis=0)
         return Detection(corners=corners, marker_id=int(marker_id), score=float(r[j])), float(
             r[j])
+
+    def _smooth_model(self, marker_id: int) -> SmoothModel:
+        if marker_id not in self._smooth:
+            self._smooth[marker_id] = SmoothModel(self._grids[marker_id],
+                                                  ring=self.params.fit_ring)
+        return self._smooth[marker_id]
+
+    def fit_ids(self, gray: np.ndarray, quad: np.ndarray, r0: np.ndarray | None = None):
+        """``(Detection or None, r, margin)``: the few best codes of the quick fit each get
+        their corners fitted (:func:`fit_corners`); the best fitted code wins if its fit is
+        at least ``min_fitted`` and leads the other fitted codes by ``min_fitted_margin``."""
+        p = self.params
+        r0 = score_codes(gray, quad, self._codes) if r0 is None else r0
+        tried = []
+        for j in np.argsort(-r0):
+            marker_id, k = divmod(int(j), 4)
+            if marker_id in [t[0] for t in tried]:
+                continue
+            start = np.roll(np.asarray(quad, float), k, axis=0)  # printed top-left first
+            fitted, r = fit_corners(gray, start, self._smooth_model(marker_id),
+                                    iterations=p.fit_iterations)
+            tried.append((marker_id, fitted, r))
+            if len(tried) == p.fit_ids:
+                break
+        tried.sort(key=lambda t: -t[2])
+        marker_id, fitted, r = tried[0]
+        margin = r - (tried[1][2] if len(tried) > 1 else 0.0)
+        if r < p.min_fitted or margin < p.min_fitted_margin:
+            return None, r, margin
+        return Detection(corners=fitted, marker_id=marker_id, score=float(r)), r, margin
+
+    def _small_stage_fitted(self, gray, rejected, known):
+        """Stage 2: the best small candidates of OpenCV's rejected ones, corners fitted."""
+        quads = []
+        for quad in rejected or ():
+            quad = clockwise(np.asarray(quad, np.float32).reshape(4, 2))
+            sides = side_lengths(quad)
+            if cv2.contourArea(quad) < (1.2 * self.cells) ** 2:
+                continue  # under ~1.2 px per cell random codes fit the noise
+            if sides.min() >= self.params.small_below_px or sides.max() > 3.0 * (
+                    self.params.small_below_px) or cv2.contourArea(quad) > (
+                    self.params.small_below_px ** 2):
+                continue
+            if any(np.linalg.norm(quad.mean(axis=0) - c) < 3.0 for c in known):
+                continue
+            r = score_codes(gray, quad, self._codes)
+            quads.append((float(r.max()), quad, r))
+        quads.sort(key=lambda t: -t[0])
+        found = []
+        for r0, quad, r in quads[: self.params.fit_candidates]:
+            if r0 < 0.3:
+                break
+            best, _, _ = self.fit_ids(gray, quad, r)
+            if best is not None and not any(np.linalg.norm(best.centre() - c) < 3.0
+                                            for c in known):
+                found.append(best)
+                known.append(best.centre())
+                if self._is_target(best.marker_id):
+                    break
+        return found
 
     def _small_stage_appearance(self, gray, rejected, known):
         """Stage 2 on OpenCV's rejected candidates: fit, refine the promising, refit."""
@@ -229,7 +307,11 @@ class ArucoMarkerDetector:
                 detections.append(Detection(corners=quad.astype(float),
                                             marker_id=int(marker_id), score=1.0))
         candidates = len(detections) + (0 if rejected is None else len(rejected))
-        if self.params.small_markers and self.params.appearance_decoder and not any(
+        if self.params.small_markers and self.params.corner_fit and not any(
+                self._is_target(d.marker_id) for d in detections):
+            known = [d.centre() for d in detections]
+            detections += self._small_stage_fitted(gray, rejected, known)
+        elif self.params.small_markers and self.params.appearance_decoder and not any(
                 self._is_target(d.marker_id) for d in detections):
             known = [d.centre() for d in detections]
             detections += self._small_stage_appearance(gray, rejected, known)

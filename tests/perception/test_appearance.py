@@ -45,3 +45,50 @@ def test_no_false_target_on_distractor_or_empty_frames(tmp_path):
             frames += 1
     assert frames == 24 and false == 0
     assert seen7 >= 12  # the distractor is read as itself, not as the target
+
+
+def _synthetic_marker(corners, shape=(40, 48), factor=8, noise=2.0, seed=0):
+    """A 4x4 ArUco code (id 0, white quiet zone of 0.2 sides) on a grey background, drawn
+    at ``factor`` times the resolution and area-averaged down (pixel integration)."""
+    import cv2
+
+    d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    cell = 40
+    code = cv2.aruco.generateImageMarker(d, 0, 6 * cell, borderBits=1)
+    face = cv2.copyMakeBorder(code, cell * 6 // 5, cell * 6 // 5, cell * 6 // 5,
+                              cell * 6 // 5, cv2.BORDER_CONSTANT, value=255)
+    q = cell * 6 // 5
+    src = np.array([[q, q], [q + 6 * cell, q], [q + 6 * cell, q + 6 * cell],
+                    [q, q + 6 * cell]], np.float32) - 0.5
+    dst = (factor * (np.asarray(corners, np.float32) + 0.5) - 0.5).astype(np.float32)
+    H = cv2.getPerspectiveTransform(src, dst)
+    big = cv2.warpPerspective(face, H, (shape[1] * factor, shape[0] * factor),
+                              flags=cv2.INTER_LINEAR, borderValue=90)
+    small = cv2.resize(big.astype(np.float32), (shape[1], shape[0]),
+                       interpolation=cv2.INTER_AREA)
+    rng = np.random.default_rng(seed)
+    small = 40.0 + 0.7 * small + noise * rng.standard_normal(small.shape)
+    return np.clip(np.round(small), 0, 255).astype(np.uint8), cv2.aruco.generateImageMarker(
+        d, 0, 6, borderBits=1).astype(np.float32) / 255.0
+
+
+def test_fit_corners_recovers_true_corners_of_a_small_marker():
+    from follower.perception.appearance import SmoothModel, fit_corners
+
+    true = np.array([[15.2, 12.7], [25.1, 13.3], [24.6, 23.4], [14.8, 22.6]])  # ~10 px
+    gray, grid = _synthetic_marker(true)
+    rng = np.random.default_rng(3)
+    start = true + rng.uniform(-0.8, 0.8, true.shape)
+    dut = SmoothModel(grid, ring=0.15)
+    fitted, r = fit_corners(gray, start, dut, iterations=6)
+    err0 = np.abs(start - true).max()
+    err = np.abs(fitted - true).max()
+    assert err < 0.3 < err0, (err0, err)
+    assert r > 0.95
+    # The fit of the right code beats the fits of the other codes at the same start.
+    import cv2
+
+    d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    others = [fit_corners(gray, start, SmoothModel(cv2.aruco.generateImageMarker(
+        d, i, 6, borderBits=1) / 255.0, ring=0.15), iterations=6)[1] for i in range(1, 8)]
+    assert r > max(others) + 0.02
