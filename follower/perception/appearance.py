@@ -212,9 +212,10 @@ class SmoothModel:
         model = np.asarray(model, np.float32)
         if model.ndim != 2 or model.shape[0] != model.shape[1]:
             raise ValueError(f"SmoothModel: model must be square (S, S), got {model.shape}")
-        scale = float(model.max() - model.min())
-        self.model = (model - model.min()) / (scale if scale > 0 else 1.0)
-        self.outside = float(outside) if scale > 0 else 0.0
+        lo, scale = float(model.min()), float(model.max() - model.min())
+        scale = scale if scale > 0 else 1.0
+        self.model = (model - lo) / scale  # 0..1; ``outside`` is in the model's units
+        self.outside = (float(outside) - lo) / scale
         self.ring = float(ring)
         self.ppu = int(px_per_unit)
         self.blur_px = float(blur_px)

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from follower.perception.appearance import SmoothModel, fit_corners
 from follower.perception.detection import Detection, DetectionResult
 from follower.perception.preprocess import PreprocessParams, find_quads, side_lengths, to_gray
 
@@ -36,6 +37,17 @@ class CorrelationParams:
         match_resolution: blur the template to each candidate's resolution.
         max_detections: keep at most this many (best first); 0 = all.
         preprocess: candidate-stage parameters.
+        corner_fit: small candidates (shortest side below ``fit_below_px``) that the warp
+            score rejects are scored in the image instead: the template's predicted
+            appearance is fitted to the pixels with the corners free
+            (:func:`follower.perception.appearance.fit_corners`, ``fit_iterations``
+            Gauss-Newton steps), for the ``fit_rotations`` best rotations of the warp
+            score of the ``fit_candidates`` best small candidates (the next rotation only
+            if the previous one fails), and accepted if the fit's Pearson correlation is
+            >= ``fit_threshold``.
+        fit_ring: the fit also covers a ring this wide (in sides) around the square,
+            predicted white (the printed marker's quiet zone); 0 for a picture whose
+            surround is unknown.
     """
 
     threshold: float = 0.8
@@ -43,6 +55,13 @@ class CorrelationParams:
     match_resolution: bool = True
     max_detections: int = 0
     preprocess: PreprocessParams = field(default_factory=PreprocessParams)
+    corner_fit: bool = True
+    fit_below_px: float = 20.0
+    fit_candidates: int = 2
+    fit_rotations: int = 2
+    fit_iterations: int = 4
+    fit_ring: float = 0.15
+    fit_threshold: float = 0.85
 
     def validate(self) -> None:
         if not -1.0 <= self.threshold <= 1.0:
@@ -103,6 +122,10 @@ class CorrelationDetector:
         if float(self.template.std()) < 1e-6:
             raise ValueError("template has no contrast (constant image)")
         self._blurred: dict[int, np.ndarray] = {}
+        fine = cv2.resize(template, (48, 48), interpolation=cv2.INTER_AREA
+                          if template.shape[0] > 48 else cv2.INTER_LINEAR)
+        self._smooth = SmoothModel(fine.astype(np.float32), ring=self.params.fit_ring,
+                                   outside=255.0)
 
     def template_at(self, side_px: float) -> np.ndarray:
         """The template as it looks at a candidate ``side_px`` wide (reduced and enlarged)."""
@@ -124,6 +147,19 @@ class CorrelationDetector:
         k = int(np.argmax(scores))
         return scores[k], k
 
+    def fit_candidate(self, gray: np.ndarray, quad: np.ndarray, scores) -> Detection | None:
+        """The template's appearance fitted to a small candidate (corners free), in the
+        ``fit_rotations`` best rotations of the warp ``scores``; a Detection or None."""
+        best = None
+        for k in np.argsort(scores)[::-1][: self.params.fit_rotations]:
+            start = np.roll(np.asarray(quad, float), -int(k), axis=0)
+            fitted, r = fit_corners(gray, start, self._smooth,
+                                    iterations=self.params.fit_iterations)
+            if r >= self.params.fit_threshold and (best is None or r > best.score):
+                best = Detection(corners=fitted, marker_id=-1, score=float(r))
+                break  # the best warp rotation fits: the others are not tried
+        return best
+
     def detect(self, image: np.ndarray) -> DetectionResult:
         """Template matches in ``image`` (grey, BGR or RGBA), best first, with run time."""
         start = time.perf_counter()
@@ -131,14 +167,24 @@ class CorrelationDetector:
         quads = find_quads(gray, self.params.preprocess)
         size = int(self.params.template_px)
         detections = []
+        small = []
         for quad in quads:
             patch = warp_quad(gray, quad, size)
-            template = self.template_at(float(np.min(side_lengths(quad))))
-            score, k = self.score_patch(patch, template)
-            if score >= self.params.threshold:
+            side = float(np.min(side_lengths(quad)))
+            template = self.template_at(side)
+            scores = [pearson(np.rot90(patch, k), template) for k in range(4)]
+            k = int(np.argmax(scores))
+            if self.params.corner_fit and side < self.params.fit_below_px:
+                small.append((scores[k], quad, scores))
+            elif scores[k] >= self.params.threshold:
                 # rot90(patch, k)'s top-left is the patch's corner k.
                 corners = np.roll(np.asarray(quad, float), -k, axis=0)
-                detections.append(Detection(corners=corners, marker_id=-1, score=score))
+                detections.append(Detection(corners=corners, marker_id=-1, score=scores[k]))
+        small.sort(key=lambda t: -t[0])
+        for _, quad, scores in small[: self.params.fit_candidates]:
+            found = self.fit_candidate(gray, quad, scores)
+            if found is not None:
+                detections.append(found)
         detections.sort(key=lambda d: -d.score)
         if self.params.max_detections > 0:
             detections = detections[: self.params.max_detections]
