@@ -224,19 +224,21 @@ class SmoothModel:
         core = cv2.resize(self.model, (self.ppu, self.ppu), interpolation=cv2.INTER_NEAREST)
         self.canvas = cv2.copyMakeBorder(core, pad, pad, pad, pad, cv2.BORDER_CONSTANT,
                                          value=self.outside)
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._cache: dict[int, np.ndarray] = {}
 
     def at_scale(self, side_px: float):
-        """``(canvas, d/du, d/dv)`` blurred for a candidate ``side_px`` wide (cached per
-        quarter pixel); derivatives per unit of u, v."""
+        """(H, W, 3) float32 canvas blurred for a candidate ``side_px`` wide, with its
+        derivatives per unit of u and v in channels 1 and 2 (cached per quarter pixel)."""
         key = int(round(4.0 * side_px))
         if key not in self._cache:
             per_px = self.ppu / max(side_px, 1.0)  # canvas px per image px
             sigma = per_px * np.sqrt(1.0 / 12.0 + self.blur_px ** 2)
             blurred = cv2.GaussianBlur(self.canvas, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
             gv, gu = np.gradient(blurred)
-            self._cache[key] = (blurred, (gu * self.ppu).astype(np.float32),
-                                (gv * self.ppu).astype(np.float32))
+            if len(self._cache) >= 256:
+                self._cache.clear()
+            self._cache[key] = np.dstack([blurred, gu * self.ppu, gv * self.ppu]).astype(
+                np.float32)
         return self._cache[key]
 
     def to_canvas(self, uv: np.ndarray) -> np.ndarray:
@@ -264,63 +266,89 @@ def fit_corners(gray: np.ndarray, quad: np.ndarray, model: SmoothModel, *,
         e(x) = o(x) - (a p(H_q^-1 x) + b),    p = the blurred model (:class:`SmoothModel`)
 
     with the Jacobian in the corners by the chain rule (model gradient, bilinear) times
-    the numerical derivative of the unit coordinates in each corner coordinate. Damped
-    steps (Levenberg-Marquardt); corners move at most ``max_move_px`` from the start.
-    Returns ``(quad, r)``, ``r`` the Pearson correlation of the pixels with the fitted
-    prediction (eqs. 3.1-3.4), or ``(quad, 0.0)`` if the quad covers too few pixels.
+    the numerical derivative of the unit coordinates in each corner coordinate (taken at
+    the start: the corners move a fraction of a pixel). Damped steps
+    (Levenberg-Marquardt), each kept only if it raises the fit; corners move at most
+    ``max_move_px`` from the start. Returns ``(quad, r)``, ``r`` the Pearson correlation
+    of the pixels with the fitted prediction (eqs. 3.1-3.4), or ``(quad, 0.0)`` if the
+    quad covers fewer than ``min_pixels`` pixels.
     """
     start = np.asarray(quad, np.float64).reshape(4, 2)
     ring = model.ring
-    ys, xs, _ = quad_samples(start, gray.shape, supersample=1, ring=ring)
-    if ys.size < min_pixels:
+    H0 = _homography(start)
+    d = _cyclic_next(start) - start
+    side = float(np.mean(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)))
+    pad = 1.0 + ring * side * 1.5
+    h, w = gray.shape
+    x0, x1 = int(max(0, np.floor(start[:, 0].min() - pad))), int(
+        min(w - 1, np.ceil(start[:, 0].max() + pad)))
+    y0, y1 = int(max(0, np.floor(start[:, 1].min() - pad))), int(
+        min(h - 1, np.ceil(start[:, 1].max() + pad)))
+    if x1 <= x0 or y1 <= y0:
         return start, 0.0
-    observed = gray[ys, xs].astype(np.float64)
-    pts = np.stack([xs, ys], axis=1).astype(np.float64)
-    side = float(np.mean(np.linalg.norm(np.roll(start, -1, 0) - start, axis=1)))
-    canvas, gu, gv = model.at_scale(side)
+    ys, xs = np.mgrid[y0:y1 + 1, x0:x1 + 1]
+    pts = np.stack([xs.ravel(), ys.ravel()], axis=1).astype(np.float64)
+    den = pts @ H0[2, :2] + H0[2, 2]
+    uv = np.stack([(pts @ H0[0, :2] + H0[0, 2]) / den, (pts @ H0[1, :2] + H0[1, 2]) / den],
+                  axis=1)
+    keep = np.all((uv >= -ring) & (uv <= 1.0 + ring), axis=1)
+    if np.sign(den.mean()) != 0:
+        keep &= np.sign(den) == np.sign(den[keep].mean() if keep.any() else 1.0)
+    if int(keep.sum()) < min_pixels:
+        return start, 0.0
+    pts, uv = pts[keep], uv[keep]
+    observed = gray[pts[:, 1].astype(np.int64), pts[:, 0].astype(np.int64)].astype(np.float64)
+    o = observed - observed.mean()
+    so = float(np.sqrt(o @ o))
+    if so < 1e-9:
+        return start, 0.0
+    n = pts.shape[0]
+    stack = model.at_scale(side)
 
-    def predict_at(q):
-        uv = _map_unit(_homography(q), pts)
-        c = model.to_canvas(uv)
-        mx, my = c[:, 0].reshape(1, -1), c[:, 1].reshape(1, -1)
-        p = cv2.remap(canvas, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        return uv, p.ravel().astype(np.float64), mx, my
+    def sample(uv_):
+        c = model.to_canvas(uv_)
+        out = cv2.remap(stack, c[:, 0].reshape(1, -1), c[:, 1].reshape(1, -1),
+                        cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return out.reshape(n, 3).astype(np.float64)  # value, d/du, d/dv
 
-    def pearson_of(p):
-        return float(pearson_rows(observed, p[None])[0])
+    def corr(p):
+        pc = p - p.mean()
+        sp = float(np.sqrt(pc @ pc))
+        return (float(pc @ o) / (sp * so) if sp > 1e-9 else 0.0), pc, sp
 
-    q = start.copy()
-    uv, p, mx, my = predict_at(q)
-    r = pearson_of(p)
-    lam = 1e-3
     eps = 1e-2
-    # d(u, v) / d(corner coordinate) at the start (n, 8, 2), kept for all steps: the
-    # corners move a fraction of a pixel.
-    duv_dq = np.empty((pts.shape[0], 8, 2))
+    duv_dq = np.empty((n, 8, 2))
     for k in range(8):
-        qk = q.copy()
+        qk = start.copy()
         qk.flat[k] += eps
         duv_dq[:, k, :] = (_map_unit(_homography(qk), pts) - uv) / eps
+    q = start
+    s = sample(uv)
+    r, pc, sp = corr(s[:, 0])
+    lam = 1e-3
+    J = np.empty((n, 10))
+    J[:, 9] = 1.0
     for _ in range(int(iterations)):
-        A = np.stack([p, np.ones_like(p)], axis=1)
-        (a, b), *_ = np.linalg.lstsq(A, observed, rcond=None)
+        a = float(pc @ o) / (sp * sp) if sp > 1e-9 else 0.0  # least-squares gain
         if not a > 0.0:
             break
-        du = cv2.remap(gu, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
-        dv = cv2.remap(gv, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
-        J = np.empty((pts.shape[0], 10))
-        J[:, :8] = a * (du[:, None] * duv_dq[:, :, 0] + dv[:, None] * duv_dq[:, :, 1])
-        J[:, 8], J[:, 9] = p, 1.0
-        e = observed - (a * p + b)
+        b = observed.mean() - a * s[:, 0].mean()
+        J[:, :8] = a * (s[:, 1:2] * duv_dq[:, :, 0] + s[:, 2:3] * duv_dq[:, :, 1])
+        J[:, 8] = s[:, 0]
+        e = observed - (a * s[:, 0] + b)
         JtJ = J.T @ J
         step = np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ) + 1e-9), J.T @ e)
-        trial = q + step[:8].reshape(4, 2)
-        trial = start + np.clip(trial - start, -max_move_px, max_move_px)
-        uv_t, p_t, mx_t, my_t = predict_at(trial)
-        r_t = pearson_of(p_t)
+        trial = start + np.clip(q + step[:8].reshape(4, 2) - start, -max_move_px,
+                                max_move_px)
+        s_t = sample(_map_unit(_homography(trial), pts))
+        r_t, pc_t, sp_t = corr(s_t[:, 0])
         if r_t > r:
-            q, uv, p, mx, my, r = trial, uv_t, p_t, mx_t, my_t, r_t
+            q, s, r, pc, sp = trial, s_t, r_t, pc_t, sp_t
             lam = max(lam * 0.3, 1e-6)
         else:
             lam *= 10.0
     return q, r
+
+
+def _cyclic_next(points: np.ndarray) -> np.ndarray:
+    return np.concatenate([points[1:], points[:1]])

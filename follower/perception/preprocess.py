@@ -85,15 +85,21 @@ def adaptive_threshold(gray: np.ndarray, block_px: int, offset: float) -> np.nda
                                  int(block_px), float(offset))
 
 
+def _next(points: np.ndarray) -> np.ndarray:
+    """The points shifted by one (point i -> point i + 1, cyclic); ``np.roll(p, -1, 0)``."""
+    return np.concatenate([points[1:], points[:1]])
+
+
 def signed_area(quad: np.ndarray) -> float:
     """Shoelace area [px^2]; positive when the corners run clockwise in the image (y down)."""
     x, y = quad[:, 0], quad[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return 0.5 * float(np.dot(x, _next(y)) - np.dot(_next(x), y))
 
 
 def side_lengths(quad: np.ndarray) -> np.ndarray:
     """The 4 side lengths [px] of a quad, side i from corner i to corner i+1."""
-    return np.linalg.norm(np.roll(quad, -1, axis=0) - quad, axis=1)
+    d = _next(quad) - quad
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
 
 
 def is_valid_quad(quad: np.ndarray, min_side_px: float = 1.0) -> bool:
@@ -103,8 +109,8 @@ def is_valid_quad(quad: np.ndarray, min_side_px: float = 1.0) -> bool:
         return False
     if np.min(side_lengths(quad)) < min_side_px:
         return False
-    edges = np.roll(quad, -1, axis=0) - quad
-    nxt = np.roll(edges, -1, axis=0)
+    edges = _next(quad) - quad
+    nxt = _next(edges)
     cross = edges[:, 0] * nxt[:, 1] - edges[:, 1] * nxt[:, 0]
     return bool(np.all(cross > 0.0) or np.all(cross < 0.0))
 
