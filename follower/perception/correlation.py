@@ -17,14 +17,20 @@ candidate's size and enlarged again, so that it carries the same blur as the war
 
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
 
 from follower.perception.appearance import SmoothModel, fit_corners
 from follower.perception.detection import Detection, DetectionResult
-from follower.perception.preprocess import PreprocessParams, find_quads, side_lengths, to_gray
+from follower.perception.preprocess import (
+    PreprocessParams,
+    find_quads,
+    refine_quad,
+    side_lengths,
+    to_gray,
+)
 
 
 @dataclass(kw_only=True)
@@ -44,7 +50,8 @@ class CorrelationParams:
             Gauss-Newton steps), for the ``fit_rotations`` best rotations of the warp
             score of the ``fit_candidates`` best small candidates (the next rotation only
             if the previous one fails), and accepted if the fit's Pearson correlation is
-            >= ``fit_threshold``.
+            >= ``fit_threshold``; corners move at most ``fit_max_move_px`` (their contour
+            corners are not refined first).
         fit_ring: the fit also covers a ring this wide (in sides) around the square,
             predicted white (the printed marker's quiet zone); 0 for a picture whose
             surround is unknown.
@@ -62,6 +69,7 @@ class CorrelationParams:
     fit_iterations: int = 4
     fit_ring: float = 0.15
     fit_threshold: float = 0.85
+    fit_max_move_px: float = 2.0
 
     def validate(self) -> None:
         if not -1.0 <= self.threshold <= 1.0:
@@ -122,6 +130,7 @@ class CorrelationDetector:
         if float(self.template.std()) < 1e-6:
             raise ValueError("template has no contrast (constant image)")
         self._blurred: dict[int, np.ndarray] = {}
+        self._unrefined = replace(self.params.preprocess, refine_corners=False)
         fine = cv2.resize(template, (48, 48), interpolation=cv2.INTER_AREA
                           if template.shape[0] > 48 else cv2.INTER_LINEAR)
         self._smooth = SmoothModel(fine.astype(np.float32), ring=self.params.fit_ring,
@@ -154,7 +163,8 @@ class CorrelationDetector:
         for k in np.argsort(scores)[::-1][: self.params.fit_rotations]:
             start = np.roll(np.asarray(quad, float), -int(k), axis=0)
             fitted, r = fit_corners(gray, start, self._smooth,
-                                    iterations=self.params.fit_iterations)
+                                    iterations=self.params.fit_iterations,
+                                    max_move_px=self.params.fit_max_move_px)
             if r >= self.params.fit_threshold and (best is None or r > best.score):
                 best = Detection(corners=fitted, marker_id=-1, score=float(r))
                 break  # the best warp rotation fits: the others are not tried
@@ -164,7 +174,14 @@ class CorrelationDetector:
         """Template matches in ``image`` (grey, BGR or RGBA), best first, with run time."""
         start = time.perf_counter()
         gray = to_gray(image)
-        quads = find_quads(gray, self.params.preprocess)
+        pre = self.params.preprocess
+        fit = self.params.corner_fit
+        # Small candidates' corners are fitted below: skip their refinement (the fit
+        # converges from the contour's corners; measured the same rates, ~0.4 ms less).
+        quads = find_quads(gray, self._unrefined if fit else pre)
+        if fit and pre.refine_corners:
+            quads = [refine_quad(gray, q, pre) if np.min(side_lengths(q)) >= (
+                self.params.fit_below_px) else q for q in quads]
         size = int(self.params.template_px)
         detections = []
         small = []
