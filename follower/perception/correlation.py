@@ -52,6 +52,9 @@ class CorrelationParams:
             if the previous one fails), and accepted if the fit's Pearson correlation is
             >= ``fit_threshold``; corners move at most ``fit_max_move_px`` (their contour
             corners are not refined first).
+        refine_margin: larger candidates' corners are refined (and the candidate
+            rescored) only if their contour corners score at least ``threshold -
+            refine_margin``; the others are dropped unrefined.
         fit_ring: the fit also covers a ring this wide (in sides) around the square,
             predicted white (the printed marker's quiet zone); 0 for a picture whose
             surround is unknown.
@@ -70,6 +73,7 @@ class CorrelationParams:
     fit_ring: float = 0.15
     fit_threshold: float = 0.85
     fit_max_move_px: float = 2.0
+    refine_margin: float = 0.2
 
     def validate(self) -> None:
         if not -1.0 <= self.threshold <= 1.0:
@@ -106,6 +110,24 @@ def warp_quad(gray: np.ndarray, quad: np.ndarray, size: int) -> np.ndarray:
     H = cv2.getPerspectiveTransform(np.asarray(quad, np.float32), dst)
     return cv2.warpPerspective(gray, H, (size, size), flags=cv2.INTER_LINEAR,
                                borderMode=cv2.BORDER_REPLICATE)
+
+
+def rotation_scores(patch: np.ndarray, template: np.ndarray) -> np.ndarray:
+    """(4,) Pearson correlations (eqs. 3.1-3.4) of ``rot90(patch, k)``, k = 0..3, with the
+    template, in one pass (equal to :func:`pearson` of each rotation)."""
+    rotations = np.stack([np.rot90(patch, k) for k in range(4)]).reshape(4, -1)
+    a = rotations.astype(np.float64)
+    a -= a.mean(axis=1, keepdims=True)
+    b = np.asarray(template, np.float64).ravel()
+    if b.size != a.shape[1]:
+        raise ValueError(f"rotation_scores: sizes differ {patch.shape} vs {template.shape}")
+    b = b - b.mean()
+    sa = np.sqrt(np.mean(a * a, axis=1))
+    sb = np.sqrt(np.mean(b * b))
+    cov = a @ b / b.size
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = cov / (sa * sb)
+    return np.where((sa > 1e-12) & (sb > 1e-12), r, 0.0)
 
 
 class CorrelationDetector:
@@ -152,9 +174,9 @@ class CorrelationDetector:
     def score_patch(self, patch: np.ndarray, template: np.ndarray | None = None):
         """``(best_score, rotation k)``: Pearson of ``rot90(patch, k)`` with the template."""
         template = self.template if template is None else template
-        scores = [pearson(np.rot90(patch, k), template) for k in range(4)]
+        scores = rotation_scores(patch, template)
         k = int(np.argmax(scores))
-        return scores[k], k
+        return float(scores[k]), k
 
     def fit_candidate(self, gray: np.ndarray, quad: np.ndarray, scores) -> Detection | None:
         """The template's appearance fitted to a small candidate (corners free), in the
@@ -176,27 +198,32 @@ class CorrelationDetector:
         gray = to_gray(image)
         pre = self.params.preprocess
         fit = self.params.corner_fit
-        # Small candidates' corners are fitted below: skip their refinement (the fit
-        # converges from the contour's corners; measured the same rates, ~0.4 ms less).
-        quads = find_quads(gray, self._unrefined if fit else pre)
-        if fit and pre.refine_corners:
-            quads = [refine_quad(gray, q, pre) if np.min(side_lengths(q)) >= (
-                self.params.fit_below_px) else q for q in quads]
+        # Corners are refined only for candidates whose contour corners already score
+        # within ``refine_margin`` of the threshold (the board, clutter: never), and not
+        # for small ones, whose corners are fitted below (they converge from the
+        # contour's corners).
+        quads = find_quads(gray, self._unrefined)
         size = int(self.params.template_px)
         detections = []
         small = []
         for quad in quads:
-            patch = warp_quad(gray, quad, size)
             side = float(np.min(side_lengths(quad)))
             template = self.template_at(side)
-            scores = [pearson(np.rot90(patch, k), template) for k in range(4)]
+            scores = rotation_scores(warp_quad(gray, quad, size), template)
+            if fit and side < self.params.fit_below_px:
+                small.append((float(scores.max()), quad, scores))
+                continue
+            if scores.max() < self.params.threshold - self.params.refine_margin:
+                continue
+            if pre.refine_corners:
+                quad = refine_quad(gray, quad, pre)
+                scores = rotation_scores(warp_quad(gray, quad, size), template)
             k = int(np.argmax(scores))
-            if self.params.corner_fit and side < self.params.fit_below_px:
-                small.append((scores[k], quad, scores))
-            elif scores[k] >= self.params.threshold:
+            if scores[k] >= self.params.threshold:
                 # rot90(patch, k)'s top-left is the patch's corner k.
                 corners = np.roll(np.asarray(quad, float), -k, axis=0)
-                detections.append(Detection(corners=corners, marker_id=-1, score=scores[k]))
+                detections.append(Detection(corners=corners, marker_id=-1,
+                                            score=float(scores[k])))
         small.sort(key=lambda t: -t[0])
         for _, quad, scores in small[: self.params.fit_candidates]:
             found = self.fit_candidate(gray, quad, scores)

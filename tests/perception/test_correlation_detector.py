@@ -10,6 +10,7 @@ from follower.perception.correlation import (
     CorrelationDetector,
     CorrelationParams,
     pearson,
+    rotation_scores,
     warp_quad,
 )
 from follower.perception.preprocess import find_quads
@@ -34,11 +35,13 @@ def test_score_equals_opencv_matchtemplate(real_data):
     assert len(quads) >= 6
     for quad in quads:
         patch = warp_quad(gray, quad, dut.params.template_px)
+        all_four = rotation_scores(patch, dut.template)  # what detect() uses
         for k in range(4):
             ours = pearson(np.rot90(patch, k), dut.template)
             ref = cv2.matchTemplate(np.ascontiguousarray(np.rot90(patch, k)), dut.template,
                                     cv2.TM_CCOEFF_NORMED)[0, 0]
             np.testing.assert_allclose(ours, ref, atol=1e-6)
+            np.testing.assert_allclose(all_four[k], ref, atol=1e-6)
 
 
 @pytest.mark.parametrize("marker_id", [23, 40, 98])
