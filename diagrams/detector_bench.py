@@ -15,6 +15,10 @@ outline of the quiet zone, 1.4 times wider, does not count). Every other reporte
 is a false detection; they are counted per detector (``false_detections``, and the frames
 holding one, ``false_detection_frames``).
 
+Timing: each detector's own ``time_s`` per frame (median in the table). The detectors run
+on the same frame one after the other in an order that rotates every frame, because the
+first one after a render runs ~0.5 ms slower (measured: cold caches and CPU clock).
+
 ``follower bench-detectors [--quick] [--out DIR]`` writes ``results.json``, ``table.md``
 (thesis numbers beside ours) and ``detection_rate.png``.
 """
@@ -309,6 +313,7 @@ def sweep(bench: BenchDiagram, params: BenchParams, marker: MarkerSpec,
     poses = [("distance", d, 0.0) for d in params.distances_m]
     poses += [("yaw", params.yaw_sweep_distance_m, y) for y in params.yaws_deg]
     counts = {}
+    frame_index = 0
     false = dict.fromkeys(detectors, 0)
     false_frames = dict.fromkeys(detectors, 0)
     for kind, distance, yaw_deg in poses:
@@ -325,7 +330,13 @@ def sweep(bench: BenchDiagram, params: BenchParams, marker: MarkerSpec,
             render_times.append(time.perf_counter() - start)
             frame = _jitter_frame(rgba, rng, params)
             truth = project_corners(X_WM, camera, marker.size_m)
-            for name, detector in detectors.items():
+            # The detector that runs first after a render pays ~0.5 ms more (cold caches,
+            # CPU clock): the order rotates every frame so each pays it equally often.
+            names = list(detectors)
+            shift = frame_index % len(names)
+            frame_index += 1
+            for name in names[shift:] + names[:shift]:
+                detector = detectors[name]
                 result = detector.detect(frame)
                 times[name].append(result.time_s)
                 detected, wrong = score_frame(result, name, marker, truth, params)

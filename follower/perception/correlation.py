@@ -69,7 +69,7 @@ class CorrelationParams:
     fit_below_px: float = 20.0
     fit_candidates: int = 2
     fit_rotations: int = 2
-    fit_iterations: int = 4
+    fit_iterations: int = 3
     fit_ring: float = 0.15
     fit_threshold: float = 0.85
     fit_max_move_px: float = 2.0
