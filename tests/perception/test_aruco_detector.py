@@ -63,3 +63,38 @@ def test_small_rendered_marker_found_by_second_stage(bench):
 def test_bad_dictionary_raises():
     with pytest.raises(ValueError, match="aruco_dictionary"):
         ArucoMarkerDetector(ArucoParams(dictionary="DICT_9X9"))
+
+
+def test_corner_fit_reads_markers_at_5_m(bench):
+    """9 px markers (1.5 px per cell): stage 2's fitted corners read the right id."""
+    from diagrams.detector_bench import (
+        BenchParams,
+        _jitter_frame,
+        marker_pose_in_world,
+        matches_truth,
+        project_corners,
+    )
+    from follower.sensors.camera import CameraParams
+
+    rng = np.random.default_rng(21)
+    dut = ArucoMarkerDetector(ArucoParams(target_ids=[0]))
+    plain = ArucoMarkerDetector(ArucoParams(target_ids=[0], corner_fit=False,
+                                            appearance_decoder=False))
+    found = found_plain = 0
+    for distance in (4.5, 4.75, 5.0):
+        for _ in range(3):
+            X_WM = marker_pose_in_world(distance + 0.01 * rng.standard_normal(),
+                                        rng.normal(0, 0.05), rng.uniform(-0.3, 0.3))
+            bench.set_marker_pose(X_WM)
+            frame = _jitter_frame(bench.render_rgba(), rng, BenchParams())
+            truth = project_corners(X_WM, CameraParams(), 0.1)
+            result = dut.detect(frame)
+            assert all(d.marker_id == 0 for d in result.detections)  # nothing else in view
+            hits = [d for d in result.detections if matches_truth(d.corners, truth,
+                                                                  BenchParams())]
+            found += len(hits) == 1
+            if hits:
+                np.testing.assert_allclose(hits[0].corners, truth, atol=1.0)
+            found_plain += any(d.marker_id == 0 for d in plain.detect(frame).detections)
+    assert found == 9
+    assert found_plain < 9  # cell voting alone misses some of them

@@ -97,3 +97,48 @@ def test_picture_template_found_in_rendered_scene(tmp_path):
 def test_bad_threshold_names_field():
     with pytest.raises(ValueError, match="threshold"):
         CorrelationDetector(np.eye(8, dtype=np.uint8) * 255, CorrelationParams(threshold=2.0))
+
+
+def _jittered_frames(bench, distances, seed, per_distance=3):
+    from diagrams.detector_bench import BenchParams, _jitter_frame, marker_pose_in_world
+
+    rng = np.random.default_rng(seed)
+    for distance in distances:
+        for _ in range(per_distance):
+            X_WM = marker_pose_in_world(distance, rng.normal(0, 0.05), rng.uniform(-0.3, 0.3))
+            bench.set_marker_pose(X_WM)
+            yield distance, X_WM, _jitter_frame(bench.render_rgba(), rng, BenchParams())
+
+
+def test_small_markers_found_by_the_corner_fit(bench):
+    from diagrams.detector_bench import BenchParams, matches_truth, project_corners
+    from follower.perception.measurement import range_bearing
+    from follower.sensors.camera import CameraParams, camera_matrix
+
+    K = camera_matrix(CameraParams())
+    dut = CorrelationDetector(marker_core_image(MarkerSpec()))
+    for distance, X_WM, frame in _jittered_frames(bench, (3.5, 4.0, 4.5), seed=5):
+        truth = project_corners(X_WM, CameraParams(), 0.1)
+        found = dut.detect(frame).detections
+        assert len(found) == 1 and matches_truth(found[0].corners, truth, BenchParams())
+        assert found[0].score >= dut.params.fit_threshold
+        np.testing.assert_allclose(found[0].corners, truth, atol=1.0)
+        true_range = float(np.hypot(*X_WM.translation()[:2] - [0.12, 0.0]))
+        m = range_bearing(found[0].corners, 0.1, K, 512, "exact")
+        assert abs(m.range_m / true_range - 1.0) < 0.05, (distance, m.range_m, true_range)
+
+
+def test_no_false_match_on_another_marker_or_empty_frames(tmp_path):
+    from diagrams.detector_bench import build
+
+    bench = build(marker=MarkerSpec(aruco_id=7), mesh_dir=tmp_path)  # only id 7 in view
+    dut = CorrelationDetector(marker_core_image(MarkerSpec(aruco_id=0)))
+    own = CorrelationDetector(marker_core_image(MarkerSpec(aruco_id=7)))
+    false = seen7 = frames = 0
+    for _, _, frame in _jittered_frames(bench, (1.0, 2.5, 3.5, 4.0, 4.5, 5.0, 6.0, 50.0),
+                                        seed=12):
+        false += len(dut.detect(frame).detections)
+        seen7 += len(own.detect(frame).detections) > 0
+        frames += 1
+    assert frames == 24 and false == 0
+    assert seen7 >= 12  # the same frames hold a findable marker (id 7 up to ~5 m)
