@@ -112,22 +112,34 @@ def warp_quad(gray: np.ndarray, quad: np.ndarray, size: int) -> np.ndarray:
                                borderMode=cv2.BORDER_REPLICATE)
 
 
-def rotation_scores(patch: np.ndarray, template: np.ndarray) -> np.ndarray:
+def rotation_matrix(template: np.ndarray) -> np.ndarray:
+    """(4, N) rows ``rot90(template, -k)``, centred and scaled so that
+    ``rows @ patch.ravel() / (N std(patch))`` is the Pearson correlation of
+    ``rot90(patch, k)`` with the template (rotating the patch by k = rotating the template
+    back by k)."""
+    t = np.asarray(template, np.float64)
+    rows = np.stack([np.rot90(t, -k).ravel() for k in range(4)])
+    rows -= rows.mean(axis=1, keepdims=True)
+    sb = np.sqrt(np.mean(rows[0] * rows[0]))
+    return rows / sb if sb > 1e-12 else np.zeros_like(rows)
+
+
+def rotation_scores(patch: np.ndarray, template: np.ndarray,
+                    rows: np.ndarray | None = None) -> np.ndarray:
     """(4,) Pearson correlations (eqs. 3.1-3.4) of ``rot90(patch, k)``, k = 0..3, with the
-    template, in one pass (equal to :func:`pearson` of each rotation)."""
-    rotations = np.stack([np.rot90(patch, k) for k in range(4)]).reshape(4, -1)
-    a = rotations.astype(np.float64)
-    a -= a.mean(axis=1, keepdims=True)
-    b = np.asarray(template, np.float64).ravel()
-    if b.size != a.shape[1]:
-        raise ValueError(f"rotation_scores: sizes differ {patch.shape} vs {template.shape}")
-    b = b - b.mean()
-    sa = np.sqrt(np.mean(a * a, axis=1))
-    sb = np.sqrt(np.mean(b * b))
-    cov = a @ b / b.size
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = cov / (sa * sb)
-    return np.where((sa > 1e-12) & (sb > 1e-12), r, 0.0)
+    template, in one matrix product (equal to :func:`pearson` of each rotation).
+
+    ``rows`` is :func:`rotation_matrix` of the template, if precomputed.
+    """
+    a = np.asarray(patch, np.float64).ravel()
+    if a.size != np.asarray(template).size:
+        raise ValueError(f"rotation_scores: sizes differ {np.shape(patch)} vs "
+                         f"{np.shape(template)}")
+    rows = rotation_matrix(template) if rows is None else rows
+    sa = float(np.std(a))  # rotating a patch does not change its mean or spread
+    if sa <= 1e-12:
+        return np.zeros(4)
+    return rows @ a / (a.size * sa)
 
 
 class CorrelationDetector:
@@ -152,11 +164,19 @@ class CorrelationDetector:
         if float(self.template.std()) < 1e-6:
             raise ValueError("template has no contrast (constant image)")
         self._blurred: dict[int, np.ndarray] = {}
+        self._rows_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._unrefined = replace(self.params.preprocess, refine_corners=False)
         fine = cv2.resize(template, (48, 48), interpolation=cv2.INTER_AREA
                           if template.shape[0] > 48 else cv2.INTER_LINEAR)
         self._smooth = SmoothModel(fine.astype(np.float32), ring=self.params.fit_ring,
                                    outside=255.0)
+
+    def _rows(self, template: np.ndarray) -> np.ndarray:
+        """:func:`rotation_matrix` of one of this detector's (cached) templates."""
+        key = id(template)
+        if key not in self._rows_cache:
+            self._rows_cache[key] = (template, rotation_matrix(template))
+        return self._rows_cache[key][1]
 
     def template_at(self, side_px: float) -> np.ndarray:
         """The template as it looks at a candidate ``side_px`` wide (reduced and enlarged)."""
@@ -174,7 +194,7 @@ class CorrelationDetector:
     def score_patch(self, patch: np.ndarray, template: np.ndarray | None = None):
         """``(best_score, rotation k)``: Pearson of ``rot90(patch, k)`` with the template."""
         template = self.template if template is None else template
-        scores = rotation_scores(patch, template)
+        scores = rotation_scores(patch, template, self._rows(template))
         k = int(np.argmax(scores))
         return float(scores[k]), k
 
@@ -209,7 +229,8 @@ class CorrelationDetector:
         for quad in quads:
             side = float(np.min(side_lengths(quad)))
             template = self.template_at(side)
-            scores = rotation_scores(warp_quad(gray, quad, size), template)
+            rows = self._rows(template)
+            scores = rotation_scores(warp_quad(gray, quad, size), template, rows)
             if fit and side < self.params.fit_below_px:
                 small.append((float(scores.max()), quad, scores))
                 continue
@@ -217,7 +238,7 @@ class CorrelationDetector:
                 continue
             if pre.refine_corners:
                 quad = refine_quad(gray, quad, pre)
-                scores = rotation_scores(warp_quad(gray, quad, size), template)
+                scores = rotation_scores(warp_quad(gray, quad, size), template, rows)
             k = int(np.argmax(scores))
             if scores[k] >= self.params.threshold:
                 # rot90(patch, k)'s top-left is the patch's corner k.

@@ -243,18 +243,20 @@ def find_quads(gray: np.ndarray, params: PreprocessParams | None = None) -> list
     contours, hierarchy = cv2.findContours(binary, cv2.RETR_TREE, cv2.CHAIN_APPROX_NONE)
     if hierarchy is None:
         return []
-    hierarchy = hierarchy[0]
+    parents = hierarchy[0][:, 3]
+    # Depth of every contour in the tree (vectorised walk up the parents); outer
+    # boundaries of dark regions are the even levels.
+    depth = np.zeros(len(parents), np.int64)
+    up = parents.copy()
+    while np.any(up >= 0):
+        depth += up >= 0
+        up = np.where(up >= 0, parents[np.maximum(up, 0)], -1)
     max_side = params.max_side_fraction * gray.shape[1]
+    min_side = params.min_side_px
     quads = []
-    for index, contour in enumerate(contours):
+    for index in np.flatnonzero(depth % 2 == 0):
+        contour = contours[index]
         if len(contour) < params.min_contour_points:
-            continue
-        # Outer boundaries of dark regions are the even levels of the tree.
-        depth, parent = 0, hierarchy[index][3]
-        while parent >= 0:
-            depth += 1
-            parent = hierarchy[parent][3]
-        if depth % 2 == 1:
             continue
         perimeter = cv2.arcLength(contour, True)
         approx = cv2.approxPolyDP(contour, params.approx_fraction * perimeter, True)
@@ -262,7 +264,7 @@ def find_quads(gray: np.ndarray, params: PreprocessParams | None = None) -> list
             continue
         quad = clockwise(approx.reshape(4, 2))
         sides = side_lengths(quad)
-        if sides.min() < params.min_side_px or sides.max() > max_side:
+        if sides.min() < min_side or sides.max() > max_side:
             continue
         if params.refine_corners:
             quad = refine_quad(gray, quad, params)
