@@ -75,7 +75,8 @@ class ArucoParams:
             ``fit_iterations`` steps over the square and a ring of ``fit_ring`` sides of
             quiet zone) and keeps the best code if its fit is >= ``min_fitted`` and leads
             the other fitted codes by ``min_fitted_margin`` (overrides
-            ``appearance_decoder``).
+            ``appearance_decoder``). A candidate whose fitted code stays below
+            ``min_fitted - fit_give_up`` gets no further codes tried.
     """
 
     dictionary: str = "DICT_4X4_50"
@@ -101,7 +102,8 @@ class ArucoParams:
     fit_iterations: int = 4
     fit_ring: float = 0.15
     min_fitted: float = 0.88
-    min_fitted_margin: float = 0.02
+    min_fitted_margin: float = 0.025
+    fit_give_up: float = 0.1
 
     def validate(self) -> None:
         aruco_dictionary(self.dictionary)  # raises naming the field
@@ -188,8 +190,8 @@ class ArucoMarkerDetector:
             fitted, r = fit_corners(gray, start, self._smooth_model(marker_id),
                                     iterations=p.fit_iterations)
             tried.append((marker_id, fitted, r))
-            if len(tried) == p.fit_ids:
-                break
+            if len(tried) == p.fit_ids or r < p.min_fitted - p.fit_give_up:
+                break  # codes that fit worse at first glance will not reach min_fitted
         tried.sort(key=lambda t: -t[2])
         marker_id, fitted, r = tried[0]
         margin = r - (tried[1][2] if len(tried) > 1 else 0.0)
