@@ -73,6 +73,7 @@ class CorrelationParams:
     fit_ring: float = 0.15
     fit_threshold: float = 0.85
     fit_max_move_px: float = 2.0
+    fit_min_score: float = 0.3
     refine_margin: float = 0.2
 
     def validate(self) -> None:
@@ -232,7 +233,8 @@ class CorrelationDetector:
             rows = self._rows(template)
             scores = rotation_scores(warp_quad(gray, quad, size), template, rows)
             if fit and side < self.params.fit_below_px:
-                small.append((float(scores.max()), quad, scores))
+                if scores.max() >= self.params.fit_min_score:
+                    small.append((float(scores.max()), quad, scores))
                 continue
             if scores.max() < self.params.threshold - self.params.refine_margin:
                 continue
