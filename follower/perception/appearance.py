@@ -14,9 +14,13 @@ Pearson correlation of eqs. 3.1-3.4:
     r_k     = cov(o, p_k) / (std(o) std(p_k))           over the pixels of the quad
 
 The best model wins (maximum likelihood for Gaussian noise and an unknown gain and
-offset). Corners are then polished by coordinate ascent of ``r`` (each corner moved by
-a fraction of a pixel while that improves the fit), which absorbs the corner error
-that a 9 px contour leaves.
+offset). That quick score ranks candidates and codes; the corner error a 9 px contour
+leaves (~1 px) is then absorbed by :func:`fit_corners`: a few Gauss-Newton steps on the
+8 corner coordinates, a gain and an offset, against a smooth prediction (the model on a
+fine canvas blurred by the pixel footprint, :class:`SmoothModel`, sampled bilinearly),
+about 0.5 ms per fit. Fitting each of the few best codes and comparing the fitted
+correlations separates the right code from its neighbours far better than the quick
+score (0.93-0.97 against 0.80-0.91 at 4-5.5 m on the bench).
 
 Unit square of a quad: corner 0 -> (0, 0), corner 1 -> (1, 0), corner 2 -> (1, 1),
 corner 3 -> (0, 1) (u along the marker's top edge, v down its left edge).
@@ -122,41 +126,6 @@ def score_models(gray: np.ndarray, quad: np.ndarray, models: np.ndarray, *,
         return np.zeros(len(models))
     observed = gray[ys, xs].astype(np.float64)
     return pearson_rows(observed, predict(models, uv, ring, outside))
-
-
-def polish_corners(gray: np.ndarray, quad: np.ndarray, model: np.ndarray, *,
-                   step_px: float = 0.5, passes: int = 3, supersample: int = 3,
-                   ring: float = 0.0, outside: float = 1.0, max_move_px: float = 2.0):
-    """Coordinate ascent of the fit of one model (S, S) over the 8 corner coordinates.
-
-    Each pass tries moving each corner coordinate by +-step (halved every pass) and keeps
-    a move that raises the correlation. Returns ``(quad, r)``; corners move at most
-    ``max_move_px`` from where they started.
-    """
-    start = np.asarray(quad, np.float64).reshape(4, 2)
-    best = start.copy()
-    models = np.asarray(model, np.float32)[None]
-
-    def fit(q):
-        return float(score_models(gray, q, models, supersample=supersample, ring=ring,
-                                  outside=outside)[0])
-
-    best_r = fit(best)
-    step = float(step_px)
-    for _ in range(int(passes)):
-        for corner in range(4):
-            for axis in range(2):
-                for sign in (1.0, -1.0):
-                    trial = best.copy()
-                    trial[corner, axis] += sign * step
-                    if abs(trial[corner, axis] - start[corner, axis]) > max_move_px:
-                        continue
-                    r = fit(trial)
-                    if r > best_r:
-                        best, best_r = trial, r
-                        break
-        step *= 0.5
-    return best, best_r
 
 
 def cell_coverage(uv: np.ndarray, cells: int) -> np.ndarray:

@@ -5,12 +5,16 @@ Two stages:
 1. ``cv2.aruco.ArucoDetector`` on the full frame, with tuned parameters (sub-pixel corner
    refinement, a lower minimum perimeter).
 2. Small markers (a 0.10 m marker is 9 px wide at 5 m: 1.5 px per cell) defeat OpenCV's
-   own candidate stage and bit sampling. If the target was not found, the candidates of
-   :func:`follower.perception.preprocess.find_quads` below ``small_below_px`` get corners
-   refined on an upsampled patch, are warped onto the code's cell grid (bilinear), each
-   cell voted black/white against the Otsu level of the cell means, the border checked,
-   and the bits matched against the same dictionary (``Dictionary.identify``, all four
-   rotations, up to the dictionary's correction bits).
+   own bit sampling. If the target was not found, OpenCV's rejected candidates below
+   ``small_below_px`` are scored against the predicted appearance of every code in its 4
+   rotations (:func:`follower.perception.appearance.score_codes`); for the
+   ``fit_candidates`` best, the ``fit_ids`` best codes each get their corners fitted
+   (:func:`follower.perception.appearance.fit_corners`) and the best fitted code is
+   reported if its fit is >= ``min_fitted`` and leads the other fitted codes by
+   ``min_fitted_margin`` (``corner_fit``, the default). Older alternatives, selectable:
+   the same quick score with a corner polish by contour (``appearance_decoder``), or
+   cell voting against the Otsu level and ``Dictionary.identify`` on the candidates of
+   :func:`follower.perception.preprocess.find_quads` (both off).
 
 Corners come out in the order of :mod:`follower.perception.detection` (OpenCV's).
 """

@@ -11,8 +11,15 @@ rotations:
     r     = c / (s_a s_b)                                    (3.4)
 
 The best rotation is kept if ``r >= threshold``. Works for any square template, also a
-picture that is not a bit grid. For small candidates the template is first reduced to the
-candidate's size and enlarged again, so that it carries the same blur as the warped patch.
+picture that is not a bit grid. For candidates smaller than ``template_px`` the template
+is first reduced to the candidate's size and enlarged again, so that it carries the same
+blur as the warped patch.
+
+Small candidates (shortest side below ``fit_below_px``, 20 px: beyond ~2.2 m for a
+0.10 m marker) are not judged by the warp score, which corner errors of a pixel ruin at
+that size: the template's predicted appearance is fitted to the pixels with the corners
+free (:func:`follower.perception.appearance.fit_corners`) and the same Pearson
+correlation, between the pixels and the fitted prediction, must reach ``fit_threshold``.
 """
 
 
