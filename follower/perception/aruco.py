@@ -80,7 +80,9 @@ class ArucoParams:
             quiet zone) and keeps the best code if its fit is >= ``min_fitted`` and leads
             the other fitted codes by ``min_fitted_margin`` (overrides
             ``appearance_decoder``). A candidate whose fitted code stays below
-            ``min_fitted - fit_give_up`` gets no further codes tried.
+            ``min_fitted - fit_give_up`` gets no further codes tried. Candidates with
+            fewer than ``fit_min_cell_px`` pixels per cell (square root of the area over
+            the cells per side) are not fitted.
     """
 
     dictionary: str = "DICT_4X4_50"
@@ -108,6 +110,7 @@ class ArucoParams:
     min_fitted: float = 0.88
     min_fitted_margin: float = 0.025
     fit_give_up: float = 0.1
+    fit_min_cell_px: float = 1.1
 
     def validate(self) -> None:
         aruco_dictionary(self.dictionary)  # raises naming the field
@@ -209,8 +212,8 @@ class ArucoMarkerDetector:
         for quad in rejected or ():
             quad = clockwise(np.asarray(quad, np.float32).reshape(4, 2))
             sides = side_lengths(quad)
-            if cv2.contourArea(quad) < (1.2 * self.cells) ** 2:
-                continue  # under ~1.2 px per cell random codes fit the noise
+            if cv2.contourArea(quad) < (self.params.fit_min_cell_px * self.cells) ** 2:
+                continue  # below ~1 px per cell random codes fit the noise
             if sides.min() >= self.params.small_below_px or sides.max() > 3.0 * (
                     self.params.small_below_px) or cv2.contourArea(quad) > (
                     self.params.small_below_px ** 2):
