@@ -112,3 +112,22 @@ def test_sweep_counts_false_detections(tmp_path):
     target = DetectionResult(detections=[Detection(np.asarray(wrong), 0),
                                          Detection(right.copy(), 0)])
     assert score_frame(target, "aruco", MarkerSpec(), right, params) == (True, 1)
+
+
+def test_detectors_take_turns_running_first(tmp_path):
+    """The first detector after a render runs slower: the order rotates every frame."""
+    calls = []
+
+    class _Logged(_Fixed):
+        def __init__(self, name):
+            super().__init__(np.zeros((4, 2)))
+            self.name = name
+
+        def detect(self, frame):
+            calls.append(self.name)
+            return super().detect(frame)
+
+    params = BenchParams(distances_m=[2.0], yaws_deg=[0.0], frames_per_pose=2, seed=1)
+    sweep(build(mesh_dir=tmp_path), params, MarkerSpec(), CameraParams(),
+          {"correlation": _Logged("c"), "aruco": _Logged("a")})
+    assert calls == ["c", "a", "a", "c", "c", "a", "a", "c"]
