@@ -73,8 +73,9 @@ def quad_samples(quad: np.ndarray, shape: tuple[int, int], *, supersample: int =
     pts = np.stack([xs, ys], axis=1)[:, None, :] + offsets[None, :, :]  # (n, s2, 2)
     flat = pts.reshape(-1, 2)
     den = flat @ H[2, :2] + H[2, 2]
-    u = (flat @ H[0, :2] + H[0, 2]) / den
-    v = (flat @ H[1, :2] + H[1, 2]) / den
+    with np.errstate(divide="ignore", invalid="ignore"):  # den <= 0: dropped by `keep`
+        u = (flat @ H[0, :2] + H[0, 2]) / den
+        v = (flat @ H[1, :2] + H[1, 2]) / den
     uv = np.stack([u, v], axis=1).reshape(pts.shape)
     lo, hi = -ring, 1.0 + ring
     keep = np.all((uv >= lo) & (uv < hi), axis=(1, 2)) & np.all(den.reshape(
