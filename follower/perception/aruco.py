@@ -206,23 +206,33 @@ class ArucoMarkerDetector:
             return None, r, margin
         return Detection(corners=fitted, marker_id=marker_id, score=float(r)), r, margin
 
-    def _small_stage_fitted(self, gray, rejected, known):
-        """Stage 2: the best small candidates of OpenCV's rejected ones, corners fitted."""
+    def _small_candidates(self, gray, rejected, known, min_cell_px: float):
+        """OpenCV's rejected quads that could be a small code, best code fit first.
+
+        Returns ``[(best r, quad, r per code), ...]``: quads with at least ``min_cell_px``
+        pixels per code cell (below ~1 px per cell random codes fit the noise), smaller than
+        ``small_below_px``, and not on a marker already found (``known`` centres).
+        """
+        small = self.params.small_below_px
         quads = []
         for quad in rejected or ():
             quad = clockwise(np.asarray(quad, np.float32).reshape(4, 2))
             sides = side_lengths(quad)
-            if cv2.contourArea(quad) < (self.params.fit_min_cell_px * self.cells) ** 2:
-                continue  # below ~1 px per cell random codes fit the noise
-            if sides.min() >= self.params.small_below_px or sides.max() > 3.0 * (
-                    self.params.small_below_px) or cv2.contourArea(quad) > (
-                    self.params.small_below_px ** 2):
+            area = cv2.contourArea(quad)
+            if area < (min_cell_px * self.cells) ** 2:
+                continue
+            if sides.min() >= small or sides.max() > 3.0 * small or area > small ** 2:
                 continue
             if any(np.linalg.norm(quad.mean(axis=0) - c) < 3.0 for c in known):
                 continue
             r = score_codes(gray, quad, self._codes)
             quads.append((float(r.max()), quad, r))
         quads.sort(key=lambda t: -t[0])
+        return quads
+
+    def _small_stage_fitted(self, gray, rejected, known):
+        """Stage 2: the best small candidates of OpenCV's rejected ones, corners fitted."""
+        quads = self._small_candidates(gray, rejected, known, self.params.fit_min_cell_px)
         found = []
         for r0, quad, r in quads[: self.params.fit_candidates]:
             if r0 < 0.3:
@@ -239,22 +249,8 @@ class ArucoMarkerDetector:
     def _small_stage_appearance(self, gray, rejected, known):
         """Stage 2 on OpenCV's rejected candidates: fit, refine the promising, refit."""
         found = []
-        quads = []
-        for quad in rejected or ():
-            quad = clockwise(np.asarray(quad, np.float32).reshape(4, 2))
-            sides = side_lengths(quad)
-            if cv2.contourArea(quad) < (1.2 * self.cells) ** 2:
-                continue  # under ~1.2 px per cell random codes fit the noise
-            if sides.min() >= self.params.small_below_px or sides.max() > 3.0 * (
-                    self.params.small_below_px) or cv2.contourArea(quad) > (
-                    self.params.small_below_px ** 2):
-                continue
-            if any(np.linalg.norm(quad.mean(axis=0) - c) < 3.0 for c in known):
-                continue
-            r = score_codes(gray, quad, self._codes)
-            quads.append((float(r.max()), quad))
-        quads.sort(key=lambda t: -t[0])
-        for r0, quad in quads[:3]:
+        quads = self._small_candidates(gray, rejected, known, 1.2)
+        for r0, quad, _ in quads[:3]:
             if r0 < 0.3:
                 break
             refined = refine_small_quad(gray, quad, int(self.params.small.upsample_factor))
