@@ -137,8 +137,8 @@ def _add_follow_stages(builder, world: World, odometry, drive_params: DiffDriveP
     detector = builder.AddNamedSystem("marker_detector", MarkerDetector(detector_params))
     builder.Connect(camera.color_image_output_port(), detector.GetInputPort("color_image"))
 
-    # One frame per period flows detector -> tracker -> controller, each a plant step after
-    # the one before (simultaneous updates would read the previous period's values).
+    # One frame per period flows detector -> tracker -> planner -> controller, each a plant
+    # step after the one before (simultaneous updates would read the previous period's values).
     step = scene.time_step_s
     frame_period = 1.0 / detector_params.rate_hz
     tracker_params = dataclasses.replace(
@@ -155,9 +155,14 @@ def _add_follow_stages(builder, world: World, odometry, drive_params: DiffDriveP
     lidar = builder.AddNamedSystem("lidar", Lidar2d(plant, scene_graph, chassis, X_BL,
                                                     lidar_params))
     builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
+    # The planner runs after the scan (offset 0) and after the tracker, so it steers round
+    # the fresh scan towards the fresh estimate; the controller runs after both.
+    lidar_period = 1.0 / lidar_params.rate_hz
+    planner_offset = tracker_params.offset_s + step
+    if planner_offset >= lidar_period:  # a fast lidar: right after each scan instead
+        planner_offset = min(step, 0.5 * lidar_period)
     planner = builder.AddNamedSystem("vfh_planner", VfhPlanner(
-        settings.vfh, lidar_params, X_BL,
-        offset_sec=min(step, 0.5 / lidar_params.rate_hz)))  # right after each scan
+        settings.vfh, lidar_params, X_BL, offset_sec=planner_offset))
     builder.Connect(lidar.GetOutputPort("scan"), planner.GetInputPort("scan"))
     builder.Connect(tracker.GetOutputPort("target_estimate"),
                     planner.GetInputPort("target_estimate"))
@@ -165,7 +170,7 @@ def _add_follow_stages(builder, world: World, odometry, drive_params: DiffDriveP
                     planner.GetInputPort("pose_estimate"))
 
     controller_params = dataclasses.replace(
-        settings.controller, period_s=frame_period, offset_s=tracker_params.offset_s + step)
+        settings.controller, period_s=frame_period, offset_s=tracker_params.offset_s + 2 * step)
     controller = builder.AddNamedSystem("follow_controller", FollowController(controller_params))
     for name in ("target_range_bearing", "track_status"):
         builder.Connect(tracker.GetOutputPort(name), controller.GetInputPort(name))

@@ -188,8 +188,8 @@ class FollowSettings:
       ``detector.detector`` is ``"correlation"`` for a picture (``template_image``) marker;
     * the frame rate is ``detector.rate_hz`` (each detection renders one frame;
       ``camera.rate_hz`` is not used); ``tracker.period_s`` and ``controller.period_s`` are
-      the frame period; ``tracker.offset_s`` and ``controller.offset_s`` are one and two
-      plant steps after ``detector.offset_s``;
+      the frame period; ``tracker.offset_s`` and ``controller.offset_s`` are one and three
+      plant steps after ``detector.offset_s`` (the VFH+ planner runs in between);
     * ``tracker.camera_offset_m``: from the robot model's ``camera_optical`` frame;
       ``tracker.reference_distance_m``: ``controller.reference_distance_m``;
     * ``lidar.seed``: the scene's seed.
@@ -481,10 +481,10 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             positive(s, f"{here}.size_m[{j}]")
         xy(ob.xy_m, f"{here}.xy_m")
         rgba(ob.rgba, f"{here}.rgba")
-    if scene.follow.detector.rate_hz > 1.0 / scene.time_step_s / 3.0:
-        fail("follow.detector.rate_hz", f"must be at most a third of the plant rate "
-             f"({1.0 / scene.time_step_s / 3.0:g} Hz): detector, tracker and controller run "
-             f"one plant step apart, got {scene.follow.detector.rate_hz}")
+    if scene.follow.detector.rate_hz > 1.0 / scene.time_step_s / 4.0:
+        fail("follow.detector.rate_hz", f"must be at most a quarter of the plant rate "
+             f"({1.0 / scene.time_step_s / 4.0:g} Hz): detector, tracker, planner and "
+             f"controller run one plant step apart, got {scene.follow.detector.rate_hz}")
     for stage in ("camera", "detector", "tracker", "lidar", "vfh", "controller"):
         try:
             getattr(scene.follow, stage).validate()

@@ -131,15 +131,15 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     forward distance while the planner steers round an obstacle and while searching.
 
     Anti-windup covers every limit downstream of the PID too: the distance integral grows by
-    the fraction ``v_commanded / v_unlimited`` (in [0, 1]) of its PID increment, so it does
-    not wind up while the speed factor, heading factor, braking cap, search cap or the
-    no-reverse clip hold the robot back (and integrates fully when nothing does).
+    the share ``speed_factor * cos(e_phi)`` of its PID increment, and not at all while the
+    braking cap, the search cap, the top speed or the no-reverse clip cut the command in the
+    direction the error asks for; it integrates fully when nothing holds the robot back.
     """
     dt = params.period_s
     finite = math.isfinite(distance_m) and math.isfinite(bearing_rad)
     if range_m is None or not math.isfinite(range_m):
         range_m = distance_m
-    turning = False
+    turning = memory.search_turning and status == LOST  # kept through a non-finite input
     if status == LOST and finite:
         blocked = not (math.isfinite(speed_factor) and speed_factor > 0.0)
         turning = memory.search_turning or range_m <= params.search_arrive_m or blocked
@@ -166,20 +166,27 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     if params.velocity_feedforward and math.isfinite(target_forward_speed_mps) \
             and not searching:
         v += max(0.0, target_forward_speed_mps)
+    # Multiplicative limits (planner's speed factor, heading factor) scale the command...
+    scale = min(1.0, max(0.0, speed_factor if math.isfinite(speed_factor) else 0.0)) \
+        * max(0.0, math.cos(e_phi))
+    wanted = v * scale
+    # ... and caps clip it: search speed, braking curve, top speed, no reverse.
+    v_cap = d_gains.output_limit
     if searching:
-        v = min(v, params.search_speed_mps)
+        v_cap = min(v_cap, params.search_speed_mps)
     if params.braking_decel_mps2 > 0:
         # Never faster than what can still stop short of (reference - margin).
         room = max(0.0, e_d + params.braking_margin_m)
-        v = min(v, math.sqrt(2.0 * params.braking_decel_mps2 * room))
-    factor = min(1.0, max(0.0, speed_factor if math.isfinite(speed_factor) else 0.0))
-    v *= factor * max(0.0, math.cos(e_phi))
-    v = min(d_gains.output_limit, max(-params.max_reverse_mps, v))
-    unlimited = v_pid if searching or not params.velocity_feedforward else \
-        v_pid + max(0.0, target_forward_speed_mps if math.isfinite(target_forward_speed_mps)
-                    else 0.0)
-    share = 1.0 if abs(unlimited) < 1e-12 else min(1.0, max(0.0, v / unlimited))
-    i_d = memory.distance_integral + share * (i_d - memory.distance_integral)
+        v_cap = min(v_cap, math.sqrt(2.0 * params.braking_decel_mps2 * room))
+    v = min(v_cap, max(-params.max_reverse_mps, wanted))
+    # Anti-windup over everything after the PID: the integral grows by the scale's share of
+    # its increment, and not at all while a cap clips the command in the direction the error
+    # asks for (conditional integration).
+    clipped = wanted - v
+    if abs(clipped) > 1e-9 and math.copysign(1.0, clipped) == math.copysign(1.0, E_d):
+        i_d = memory.distance_integral
+    else:
+        i_d = memory.distance_integral + scale * (i_d - memory.distance_integral)
     # The side to search on is where the target was last *seen*, not where a coast or a
     # search took the estimate.
     last_bearing = bearing_rad if status == TRACKING else memory.last_bearing_rad

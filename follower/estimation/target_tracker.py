@@ -25,8 +25,9 @@ Status machine (:class:`TrackStatus`, numeric values are part of the output cont
 
 While WAITING the estimate sits ``reference_distance_m`` straight ahead of the robot with
 zero velocity, so the controller sees zero distance error and zero bearing: a robot that has
-not seen the target yet stays put. While LOST the estimate holds the last predicted position
-with zero velocity (the robot goes to where the target was last believed to be) and the
+not seen the target yet stays put. When the track is lost, the estimate falls back to the
+last accepted position moved ``lost_extrapolation_s`` along the last velocity, and holds
+there with zero velocity (the robot searches where the target was last seen); the
 covariance is frozen.
 
 A measurement is usable when ``valid`` is set, its stamp is finite and newer than the last

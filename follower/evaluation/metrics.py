@@ -34,7 +34,10 @@ def true_distance_bearing(recording: Recording, t: np.ndarray,
     beside or behind the robot. ``from_xy_m`` measures from another point of the robot
     instead of the base origin (e.g. the camera, to compare with the detector's output).
     """
-    robot = recording["robot.pose_true"].at(t)
+    pose = recording["robot.pose_true"]
+    robot = pose.at(t)
+    # The heading is wrapped: interpolate it unwrapped, or a sample between -pi and pi reads 0.
+    robot[:, 2] = np.interp(np.asarray(t, dtype=float), pose.t, np.unwrap(pose["heading_rad"]))
     marker = recording["target.marker.pose_true"].at(t)
     c, s = np.cos(robot[:, 2]), np.sin(robot[:, 2])
     origin_x = robot[:, 0] + c * from_xy_m[0] - s * from_xy_m[1]
@@ -103,7 +106,11 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
     out["mean_bearing_rad"] = float(np.mean(phi_seen))
     out["mean_abs_bearing_rad"] = float(np.mean(np.abs(phi_seen)))
     estimate_channel = recording["tracker.estimate"]
-    t_est = estimate_channel.t[estimate_channel.t >= t0]
+    status = recording["tracker.status"]
+    # From the first estimate that is not the WAITING placeholder (1 m ahead of the robot).
+    t_track = status.t[np.argmax(status["status"] > 0)] if np.any(status["status"] > 0) \
+        else t0
+    t_est = estimate_channel.t[estimate_channel.t >= max(t0, t_track)]
     estimate = estimate_channel.at(t_est)[:, :2]
     marker = recording["target.marker.pose_true"].at(
         _update_times(t_est, tracker_period_s, tracker_offset_s))[:, :2]
@@ -111,7 +118,6 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
     seen_times = t[seen]
     gaps = np.diff(np.r_[seen_times, t[-1]])
     out["max_loss_s"] = float(np.max(gaps)) if len(gaps) else 0.0
-    status = recording["tracker.status"]
     lost = status["status"] == LOST_STATUS
     onsets = np.flatnonzero(lost[1:] & ~lost[:-1]) + 1
     out["losses"] = int(len(onsets))

@@ -83,6 +83,9 @@ class ArucoParams:
             ``min_fitted - fit_give_up`` gets no further codes tried. Candidates with
             fewer than ``fit_min_cell_px`` pixels per cell (square root of the area over
             the cells per side) are not fitted.
+        max_small_candidates: stage 2 scores at most this many small rejected candidates,
+            those with the most contrast first (a frame full of clutter otherwise costs
+            hundreds of milliseconds).
     """
 
     dictionary: str = "DICT_4X4_50"
@@ -111,6 +114,7 @@ class ArucoParams:
     min_fitted_margin: float = 0.025
     fit_give_up: float = 0.1
     fit_min_cell_px: float = 1.1
+    max_small_candidates: int = 12
 
     def validate(self) -> None:
         aruco_dictionary(self.dictionary)  # raises naming the field
@@ -214,7 +218,7 @@ class ArucoMarkerDetector:
         ``small_below_px``, and not on a marker already found (``known`` centres).
         """
         small = self.params.small_below_px
-        quads = []
+        shortlist = []
         for quad in rejected or ():
             quad = clockwise(np.asarray(quad, np.float32).reshape(4, 2))
             sides = side_lengths(quad)
@@ -225,6 +229,14 @@ class ArucoMarkerDetector:
                 continue
             if any(np.linalg.norm(quad.mean(axis=0) - c) < 3.0 for c in known):
                 continue
+            x, y, w, h = cv2.boundingRect(quad.astype(np.int32))
+            patch = gray[max(y, 0):y + h + 1, max(x, 0):x + w + 1]
+            contrast = float(np.ptp(patch)) if patch.size else 0.0
+            shortlist.append((contrast, quad))
+        # A code has black and white cells: score the highest-contrast candidates only.
+        shortlist.sort(key=lambda item: -item[0])
+        quads = []
+        for _, quad in shortlist[: self.params.max_small_candidates]:
             r = score_codes(gray, quad, self._codes)
             quads.append((float(r.max()), quad, r))
         quads.sort(key=lambda t: -t[0])

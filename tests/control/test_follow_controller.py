@@ -161,8 +161,9 @@ def test_waiting_stands_still_whatever_it_is_told():
 
 def test_lost_far_away_drives_towards_it_at_most_search_speed():
     v, omega, memory = step(d=5.0, phi=0.2, status=LOST, forward=2.0)
-    # PID demand 3.97 m/s, capped at the search speed, no feed-forward, slowed by cos(phi).
-    np.testing.assert_allclose(v, P.search_speed_mps * math.cos(0.2))
+    # PID demand 3.97 m/s, slowed by cos(phi), no feed-forward: capped at the search speed
+    # (a cap on the speed actually commanded).
+    np.testing.assert_allclose(v, P.search_speed_mps)
     np.testing.assert_allclose(omega, KP_B * (0.2 - E0_B))
     # Searching does not move the side to search on: that is where it was last *seen*.
     assert memory.active and memory.last_bearing_rad == FollowMemory().last_bearing_rad
@@ -328,3 +329,20 @@ def test_standing_too_close_does_not_wind_up_the_distance_integral():
     fresh = lag_after_walking_off(0.0)
     assert abs(fresh - P.reference_distance_m) <= E0_D + 1e-3
     np.testing.assert_allclose(lag_after_walking_off(60.0), fresh, atol=0.05)
+
+
+def test_the_braking_cap_does_not_wind_up_the_distance_integral():
+    # A target walking faster than the braking curve allows at the reference: the cap binds
+    # for a long time with a positive error; the integral must not grow meanwhile.
+    memory = FollowMemory()
+    for _ in range(600):  # 60 s
+        v, _, memory = step(d=1.1, phi=0.0, forward=1.2, memory=memory)
+    cap = math.sqrt(2 * P.braking_decel_mps2 * (0.1 + P.braking_margin_m))
+    np.testing.assert_allclose(v, cap)
+    assert memory.distance_integral == 0.0
+    # Without the cap the same walk integrates.
+    free = FollowParams(braking_decel_mps2=0.0)
+    memory = FollowMemory()
+    for _ in range(10):
+        _, _, memory = step(d=1.1, phi=0.0, forward=1.2, memory=memory, params=free)
+    assert memory.distance_integral > 0.0
