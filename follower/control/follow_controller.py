@@ -20,7 +20,8 @@ The speed is also capped by a braking curve, ``v <= sqrt(2 a_brake (e_d + margin
 camera, detector and tracker see a stop late, and a robot that cannot stop in time ends up
 too close. ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
-COASTING: follow the prediction. LOST (SPEC §1.1 rule 2), in two phases: first go to where
+COASTING: follow the prediction, at most at the target's own speed (or ``search_speed_mps``):
+a prediction drifts, and racing after it carries the robot far off. LOST (SPEC §1.1 rule 2), in two phases: first go to where
 the target was last seen (the tracker's lost estimate), to within ``search_arrive_m``,
 round obstacles like any other goal, without feed-forward and at most ``search_speed_mps``;
 then (or at once, if every direction is blocked) turn on the spot towards the side where it
@@ -50,7 +51,8 @@ class FollowParams:
         bearing_pid: angular speed from the bearing error.
         max_reverse_mps: the robot backs off at most this fast when too close (default 0:
             it stops; backing up blind to the planner can hit what is behind).
-        search_omega_radps: turn rate while the target is lost.
+        search_omega_radps: turn rate while the target is lost (a full turn in ~6 s; the
+            camera sees 60 deg, 10 frames a second).
         search_speed_mps: top speed while going to the last estimate of a lost target.
         search_arrive_m: a lost target's last position is approached to within this, then
             the robot turns on the spot.
@@ -79,7 +81,7 @@ class FollowParams:
     bearing_pid: PidGains = field(default_factory=lambda: PidGains(
         kp=2.0, ki=0.0, kd=0.05, dead_band=0.005, output_limit=1.2, anti_windup_ka=0.0))
     max_reverse_mps: float = 0.0
-    search_omega_radps: float = 0.6
+    search_omega_radps: float = 1.0
     search_speed_mps: float = 0.5
     search_arrive_m: float = 0.5
     braking_decel_mps2: float = 1.2
@@ -174,6 +176,11 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     v_cap = d_gains.output_limit
     if searching:
         v_cap = min(v_cap, params.search_speed_mps)
+    if status == COASTING:
+        # Unseen, the prediction drifts: keep pace with it, but do not race to catch it up.
+        ff = max(0.0, target_forward_speed_mps) if math.isfinite(target_forward_speed_mps) \
+            else 0.0
+        v_cap = min(v_cap, max(params.search_speed_mps, ff))
     if params.braking_decel_mps2 > 0:
         # Never faster than what can still stop short of (reference - margin).
         room = max(0.0, e_d + params.braking_margin_m)

@@ -96,11 +96,20 @@ def test_turning_far_off_the_heading_slows_the_robot():
     assert v2 == 0.0  # target behind the robot's side: turn first
 
 
-def test_coasting_follows_the_prediction_like_tracking():
-    for d, phi in [(2.0, 0.3), (0.7, -0.2)]:
+def test_coasting_follows_the_prediction_like_tracking_without_racing():
+    # Steering and slow approaches are the same as tracking.
+    for d, phi in [(1.3, 0.3), (0.7, -0.2)]:
         tracking = step(d=d, phi=phi, status=TRACKING)
         coasting = step(d=d, phi=phi, status=COASTING)
         assert tracking[:2] == coasting[:2]
+    # Far behind an unseen target, tracking would race to catch up; coasting keeps pace:
+    # at most the target's own speed (or the search speed).
+    v_track, omega_track, _ = step(d=2.0, phi=0.3, status=TRACKING, forward=0.8)
+    v_coast, omega_coast, _ = step(d=2.0, phi=0.3, status=COASTING, forward=0.8)
+    assert v_track > 0.8 and omega_coast == omega_track
+    np.testing.assert_allclose(v_coast, 0.8)
+    v_slow, _, _ = step(d=2.0, phi=0.0, status=COASTING, forward=0.1)
+    np.testing.assert_allclose(v_slow, P.search_speed_mps)
 
 
 def test_blocked_way_steers_by_the_planner_and_uses_the_straight_line_range():
