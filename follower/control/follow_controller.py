@@ -20,8 +20,9 @@ The speed is also capped by a braking curve, ``v <= sqrt(2 a_brake (e_d + margin
 camera, detector and tracker see a stop late, and a robot that cannot stop in time ends up
 too close. ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
-COASTING: follow the prediction, at most at the target's own speed (or ``search_speed_mps``):
-a prediction drifts, and racing after it carries the robot far off. LOST (SPEC §1.1 rule 2), in two phases: first go to where
+COASTING: follow the prediction, at most ``coast_catch_up_mps`` faster than the target's own
+speed (or at ``search_speed_mps``): a prediction drifts, and racing after it carries the
+robot far off. LOST (SPEC §1.1 rule 2), in two phases: first go to where
 the target was last seen (the tracker's lost estimate), to within ``search_arrive_m``,
 round obstacles like any other goal, without feed-forward and at most ``search_speed_mps``;
 then (or at once, if every direction is blocked) turn on the spot towards the side where it
@@ -54,6 +55,8 @@ class FollowParams:
         search_omega_radps: turn rate while the target is lost (a full turn in ~6 s; the
             camera sees 60 deg, 10 frames a second).
         search_speed_mps: top speed while going to the last estimate of a lost target.
+        coast_catch_up_mps: while coasting, the robot goes at most this much faster than
+            the target's estimated speed (at least ``search_speed_mps``).
         search_arrive_m: a lost target's last position is approached to within this, then
             the robot turns on the spot.
         braking_decel_mps2: the speed is capped at sqrt(2 a (e_d + margin)), the speed from
@@ -83,6 +86,7 @@ class FollowParams:
     max_reverse_mps: float = 0.0
     search_omega_radps: float = 1.0
     search_speed_mps: float = 0.5
+    coast_catch_up_mps: float = 0.0
     search_arrive_m: float = 0.5
     braking_decel_mps2: float = 1.2
     braking_margin_m: float = 0.2
@@ -101,7 +105,7 @@ class FollowParams:
                 raise ValueError(f"FollowParams.{name} must be > 0, got {value}")
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
-                     "search_arrive_m"):
+                     "search_arrive_m", "coast_catch_up_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -180,7 +184,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         # Unseen, the prediction drifts: keep pace with it, but do not race to catch it up.
         ff = max(0.0, target_forward_speed_mps) if math.isfinite(target_forward_speed_mps) \
             else 0.0
-        v_cap = min(v_cap, max(params.search_speed_mps, ff))
+        v_cap = min(v_cap, max(params.search_speed_mps, ff + params.coast_catch_up_mps))
     if params.braking_decel_mps2 > 0:
         # Never faster than what can still stop short of (reference - margin).
         room = max(0.0, e_d + params.braking_margin_m)

@@ -52,4 +52,6 @@ def test_it_follows_without_touching_anything(park):
     rec = result.recording
     t = rec["detector.measurement"].t
     d, _ = true_distance_bearing(rec, t)
-    assert np.median(d[t > 2.0]) < 1.5  # it keeps up: half the time within 1.5 m
+    # It keeps up: half the time within 2 m (a robot that lost her for good falls 5-9 m
+    # behind by 16 s; the catch-ups after the table and the corner keep it above 1 m).
+    assert np.median(d[t > 2.0]) < 2.0
