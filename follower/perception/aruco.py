@@ -250,12 +250,8 @@ class ArucoMarkerDetector:
             if r0 < 0.3:
                 break
             best, _, _ = self.fit_ids(gray, quad, r)
-            if best is not None and not any(np.linalg.norm(best.centre() - c) < 3.0
-                                            for c in known):
-                found.append(best)
-                known.append(best.centre())
-                if self._is_target(best.marker_id):
-                    break
+            if self._keep(best, found, known):
+                break
         return found
 
     def _small_stage_appearance(self, gray, rejected, known):
@@ -271,13 +267,17 @@ class ArucoMarkerDetector:
                 alt, alt_r = self.fit_quad(gray, refined)
                 if alt is not None and (best is None or alt_r > best_r):
                     best = alt
-            if best is not None and not any(np.linalg.norm(best.centre() - c) < 3.0
-                                            for c in known):
-                found.append(best)
-                known.append(best.centre())
-                if self._is_target(best.marker_id):
-                    break
+            if self._keep(best, found, known):
+                break
         return found
+
+    def _keep(self, best, found: list, known: list) -> bool:
+        """Adds a stage-2 detection not on a known marker; True if it is the target."""
+        if best is None or any(np.linalg.norm(best.centre() - c) < 3.0 for c in known):
+            return False
+        found.append(best)
+        known.append(best.centre())
+        return self._is_target(best.marker_id)
 
     def _is_target(self, marker_id: int) -> bool:
         return not self.params.target_ids or marker_id in self.params.target_ids
