@@ -25,7 +25,7 @@ from diagrams.detector_bench import (  # noqa: E402
     make_detectors,
     marker_pose_in_world,
 )
-from follower.world.marker import MarkerSpec  # noqa: E402
+from follower.markers import MarkerSpec  # noqa: E402
 
 
 def main() -> None:

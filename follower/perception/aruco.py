@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from follower.markers import aruco_dictionary
 from follower.perception.appearance import SmoothModel, fit_corners, flat_codes, score_codes
 from follower.perception.detection import Detection, DetectionResult
 from follower.perception.preprocess import (
@@ -37,7 +38,6 @@ from follower.perception.preprocess import (
     side_lengths,
     to_gray,
 )
-from follower.world.marker import aruco_dictionary
 
 
 def _default_small_preprocess() -> PreprocessParams:

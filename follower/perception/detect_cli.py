@@ -33,9 +33,9 @@ def add_arguments(parser) -> None:
 
 
 def _detector(args):
+    from follower.markers import load_template
     from follower.perception.aruco import ArucoMarkerDetector, ArucoParams
     from follower.perception.correlation import CorrelationDetector, CorrelationParams
-    from follower.world.marker import load_template
 
     if args.aruco:
         if args.threshold is not None:

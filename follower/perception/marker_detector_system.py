@@ -9,11 +9,11 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from follower.conventions import MEAS_BEARING, MEAS_RANGE, MEAS_STAMP, MEAS_VALID
+from follower.markers import MarkerSpec, marker_core_image
 from follower.perception.aruco import ArucoMarkerDetector, ArucoParams
 from follower.perception.correlation import CorrelationDetector, CorrelationParams
 from follower.perception.measurement import range_bearing
 from follower.sensors.camera import CameraParams, camera_matrix
-from follower.world.marker import MarkerSpec, marker_core_image
 
 # Discrete state layout: measurement (4) | corners (8) | marker_id | score | detect_time_s.
 _CORNERS = slice(4, 12)

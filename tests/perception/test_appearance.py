@@ -28,7 +28,7 @@ def test_no_false_target_on_distractor_or_empty_frames(tmp_path):
         build,
         marker_pose_in_world,
     )
-    from follower.world.marker import MarkerSpec
+    from follower.markers import MarkerSpec
 
     bench = build(marker=MarkerSpec(aruco_id=7), mesh_dir=tmp_path)  # only id 7 in view
     dut = ArucoMarkerDetector(ArucoParams(target_ids=[0]))

@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
+from follower.markers import MarkerSpec, marker_core_image
 from follower.perception.correlation import (
     CorrelationDetector,
     CorrelationParams,
@@ -14,7 +15,6 @@ from follower.perception.correlation import (
     warp_quad,
 )
 from follower.perception.preprocess import find_quads
-from follower.world.marker import MarkerSpec, marker_core_image
 
 
 def test_pearson_matches_numpy_corrcoef():

@@ -23,7 +23,7 @@ def test_aruco_json_on_real_photo(real_data, tmp_path, capsys):
 
 
 def test_template_json(tmp_path, capsys):
-    from follower.world.marker import MarkerSpec, marker_core_image, marker_image
+    from follower.markers import MarkerSpec, marker_core_image, marker_image
 
     spec = MarkerSpec(aruco_id=5)
     canvas = np.full((300, 300), 200, np.uint8)
@@ -62,7 +62,7 @@ def test_threshold_with_aruco_is_an_error(tmp_path, capsys):
 
 
 def test_annotate_same_names_from_different_folders(tmp_path, capsys):
-    from follower.world.marker import MarkerSpec, marker_image
+    from follower.markers import MarkerSpec, marker_image
 
     paths = []
     for folder, marker_id in (("a", 3), ("b", 9)):

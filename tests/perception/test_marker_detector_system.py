@@ -8,8 +8,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.sensors import ImageRgba8U
 
 from follower.conventions import MEAS_BEARING, MEAS_RANGE, MEAS_STAMP, MEAS_VALID
+from follower.markers import MarkerSpec
 from follower.perception.marker_detector_system import MarkerDetector, MarkerDetectorParams
-from follower.world.marker import MarkerSpec
 
 
 def _image(rgba):

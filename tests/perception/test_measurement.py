@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
+from follower.markers import MarkerSpec, marker_core_image
 from follower.perception.aruco import ArucoMarkerDetector
 from follower.perception.correlation import CorrelationDetector
 from follower.perception.measurement import (
@@ -16,7 +17,6 @@ from follower.perception.measurement import (
     thesis_range_bearing,
 )
 from follower.sensors.camera import CameraParams, camera_matrix
-from follower.world.marker import MarkerSpec, marker_core_image
 
 K = camera_matrix(CameraParams())
 
