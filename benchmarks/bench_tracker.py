@@ -22,10 +22,10 @@ from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 from pydrake.systems.analysis import Simulator
 
-from follower.conventions import wrap_angle
+from follower.conventions import TrackStatus, wrap_angle
 from follower.estimation import kalman
 from follower.estimation.target_geometry import measurement_to_world, world_to_measurement
-from follower.estimation.target_tracker import TrackerParams, TrackManager, TrackStatus
+from follower.estimation.target_tracker import TrackerParams, TrackManager
 from follower.estimation.tracker_system import TargetTracker
 
 DT = 0.1

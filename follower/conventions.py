@@ -24,20 +24,39 @@ The thesis's eq. 3.8, ``phi = (x_c - x_t) * APP``, has the same sign. The thesis
 A positive angular velocity ``omega`` turns the robot left, so ``omega = K * phi`` steers
 towards the target.
 
-Signal layouts (vector ports)
------------------------------
-* ``pose_estimate`` / poses: ``[x_m, y_m, heading_rad]`` of ``B`` in ``W``.
+Signal layouts (vector ports; the ``*_SIZE`` constants below)
+-------------------------------------------------------------
+* ``pose_estimate`` / poses: ``[x_m, y_m, heading_rad]`` of ``B`` in ``W``
+  (:data:`POSE_SIZE`).
 * ``measurement`` (marker detector -> tracker): ``[valid, range_m, bearing_rad, stamp_s]``,
   see :data:`MEASUREMENT_SIZE`. ``range_m`` is the horizontal distance from the camera's
   optical centre to the marker centre, ``bearing_rad`` as above, seen from the camera.
   ``valid`` is 1.0 for a fresh detection of the target marker in the frame taken at
   ``stamp_s``, else 0.0 (range and bearing are then NaN-free zeros and must be ignored).
-* ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W``.
-* ``velocity_command``: ``[v_mps, omega_radps]`` of ``B``.
+* ``corners``: ``[x0_px, y0_px, ..., x3_px, y3_px]`` of the detected black square in image
+  pixels (top-left, top-right, bottom-right, bottom-left of the printed marker; see
+  :mod:`follower.perception.detection`), :data:`CORNERS_SIZE`.
+* ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W``
+  (:data:`TARGET_ESTIMATE_SIZE`); ``target_covariance`` its 4x4 covariance, row-major
+  [m^2, m^2/s, m^2/s^2] (:data:`TARGET_COVARIANCE_SIZE`).
+* ``track_status``: ``[status]``, a :class:`TrackStatus` value as a float
+  (:data:`TRACK_STATUS_SIZE`).
+* ``target_range_bearing`` (tracker -> controller): ``[distance_m, bearing_rad]``, the
+  forward distance ``d = |r| cos(phi)`` (SPEC eq. 3.21) and the bearing ``phi`` of the target
+  from the robot (eq. 3.20, positive to the left), :data:`DISTANCE_BEARING_SIZE`.
+* ``velocity_command`` / ``applied_velocity``: ``[v_mps, omega_radps]`` of ``B``
+  (:data:`VELOCITY_COMMAND_SIZE`).
+* ``wheel_angles``: ``[q_left_rad, q_right_rad]``, the wheel joint angles (the encoders),
+  :data:`WHEEL_ANGLES_SIZE`.
+* ``desired_state`` (drive -> plant): ``[q_left_rad, q_right_rad, w_left_radps,
+  w_right_radps]``, :data:`DESIRED_WHEEL_STATE_SIZE`.
+* One-number ports (``marker_id``, ``score``, ``detect_time_s``, ``steering_direction``,
+  ``free_way``, ``speed_factor``): ``[value]``, :data:`SCALAR_SIZE`.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 
 import numpy as np
@@ -47,6 +66,26 @@ MEAS_VALID, MEAS_RANGE, MEAS_BEARING, MEAS_STAMP = range(MEASUREMENT_SIZE)
 
 POSE_SIZE = 3
 TARGET_ESTIMATE_SIZE = 4
+TARGET_COVARIANCE_SIZE = TARGET_ESTIMATE_SIZE * TARGET_ESTIMATE_SIZE
+CORNERS_SIZE = 8
+TRACK_STATUS_SIZE = 1
+DISTANCE_BEARING_SIZE = 2
+VELOCITY_COMMAND_SIZE = 2
+WHEEL_ANGLES_SIZE = 2
+DESIRED_WHEEL_STATE_SIZE = 2 * WHEEL_ANGLES_SIZE
+SCALAR_SIZE = 1
+
+
+class TrackStatus(enum.IntEnum):
+    """Status of the target track; ``track_status`` carries ``float(status)``.
+
+    The numeric values are part of the output contract (recordings store them).
+    """
+
+    WAITING = 0  #: no detection yet; estimate keeps the robot still
+    TRACKING = 1  #: a measurement was accepted at this step
+    COASTING = 2  #: predicting only (marker unseen or gated out)
+    LOST = 3  #: coasted too long / too uncertain; re-acquire anywhere
 
 
 def wrap_angle(angle):

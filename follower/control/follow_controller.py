@@ -35,10 +35,7 @@ import math
 from dataclasses import dataclass, field
 
 from follower.control.pid import PidGains, dead_band, pid_step
-
-# Track status values of follower.estimation.target_tracker.TrackStatus (kept numeric here
-# so the control stage does not import the estimation stage).
-WAITING, TRACKING, COASTING, LOST = 0, 1, 2, 3
+from follower.conventions import TrackStatus
 
 
 @dataclass(kw_only=True)
@@ -131,6 +128,9 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
                 range_m: float | None = None) -> tuple[float, float, FollowMemory]:
     """One step of the follow law. Returns (v [m/s], omega [rad/s], the new memory).
 
+    ``status`` is a :class:`follower.conventions.TrackStatus` value; any other int (the
+    system passes -1 for a non-finite input) counts as not tracking: stand still.
+
     ``target_forward_speed_mps`` is the target's velocity along the robot's heading (used
     when ``params.velocity_feedforward``; negative values count as 0). ``range_m`` is the
     straight-line distance to the target (default: ``distance_m``), used instead of the
@@ -145,14 +145,15 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     finite = math.isfinite(distance_m) and math.isfinite(bearing_rad)
     if range_m is None or not math.isfinite(range_m):
         range_m = distance_m
-    turning = memory.search_turning and status == LOST  # kept through a non-finite input
-    if status == LOST and finite:
+    # The search turn is latched, kept through a non-finite input.
+    turning = memory.search_turning and status == TrackStatus.LOST
+    if status == TrackStatus.LOST and finite:
         blocked = not (math.isfinite(speed_factor) and speed_factor > 0.0)
         turning = memory.search_turning or range_m <= params.search_arrive_m or blocked
-    searching = status == LOST and finite and not turning
-    if status not in (TRACKING, COASTING) and not searching or not finite:
+    searching = status == TrackStatus.LOST and finite and not turning
+    if status not in (TrackStatus.TRACKING, TrackStatus.COASTING) and not searching or not finite:
         omega = 0.0
-        if status == LOST:
+        if status == TrackStatus.LOST:
             omega = math.copysign(params.search_omega_radps, memory.last_bearing_rad or 1.0)
         return 0.0, omega, FollowMemory(last_bearing_rad=memory.last_bearing_rad,
                                          search_turning=turning)
@@ -180,7 +181,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     v_cap = d_gains.output_limit
     if searching:
         v_cap = min(v_cap, params.search_speed_mps)
-    if status == COASTING:
+    if status == TrackStatus.COASTING:
         # Unseen, the prediction drifts: keep pace with it, but do not race to catch it up.
         ff = max(0.0, target_forward_speed_mps) if math.isfinite(target_forward_speed_mps) \
             else 0.0
@@ -200,7 +201,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         i_d = memory.distance_integral + scale * (i_d - memory.distance_integral)
     # The side to search on is where the target was last *seen*, not where a coast or a
     # search took the estimate.
-    last_bearing = bearing_rad if status == TRACKING else memory.last_bearing_rad
+    last_bearing = bearing_rad if status == TrackStatus.TRACKING else memory.last_bearing_rad
     memory = FollowMemory(distance_integral=i_d, distance_E=E_d, bearing_integral=i_b,
                           bearing_E=E_b, last_bearing_rad=last_bearing, active=True)
     return v, omega, memory

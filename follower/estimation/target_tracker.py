@@ -13,7 +13,8 @@ where ``cap`` clips the track's position variance at ``gate_max_track_sigma_m^2`
 of a coasting track stops growing (it is "near the prediction"); the filter's own ``P`` is not
 capped.
 
-Status machine (:class:`TrackStatus`, numeric values are part of the output contract)::
+Status machine (:class:`follower.conventions.TrackStatus`, numeric values are part of
+the output contract)::
 
     WAITING  --first usable measurement-------------------------------> TRACKING
     TRACKING --measurement accepted by the gate----------------------> TRACKING
@@ -43,7 +44,6 @@ import turns into strings, and then fails on ``list[float]`` fields.)
 """
 
 import dataclasses
-import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -56,6 +56,7 @@ from follower.conventions import (
     MEAS_STAMP,
     MEAS_VALID,
     MEASUREMENT_SIZE,
+    TrackStatus,  # defined in conventions; importable from here too
 )
 from follower.estimation import kalman
 from follower.estimation.target_geometry import (
@@ -64,15 +65,6 @@ from follower.estimation.target_geometry import (
     point_ahead,
     target_distance_bearing,
 )
-
-
-class TrackStatus(enum.IntEnum):
-    """Track status; the numeric values are what the ``track_status`` port carries."""
-
-    WAITING = 0  #: no detection yet; estimate keeps the robot still
-    TRACKING = 1  #: a measurement was accepted at this step
-    COASTING = 2  #: predicting only (marker unseen or gated out)
-    LOST = 3  #: coasted too long / too uncertain; re-acquire anywhere
 
 
 @dataclass(kw_only=True)

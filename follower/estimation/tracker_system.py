@@ -6,14 +6,9 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from follower.conventions import MEASUREMENT_SIZE, POSE_SIZE
-from follower.estimation.target_tracker import (
-    TrackerParams,
-    TrackManager,
-    TrackState,
-    TrackStatus,
-)
+from follower.estimation.target_tracker import TrackerParams, TrackManager, TrackState
 
-__all__ = ["TargetTracker", "TrackerParams", "TrackStatus"]
+__all__ = ["TargetTracker", "TrackerParams"]
 
 
 class TargetTracker(LeafSystem):

@@ -7,16 +7,12 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_load_typed
 
-from follower.control.follow_controller import (
-    COASTING,
-    LOST,
-    TRACKING,
-    WAITING,
-    FollowMemory,
-    FollowParams,
-    follow_step,
-)
+from follower.control.follow_controller import FollowMemory, FollowParams, follow_step
 from follower.control.pid import PidGains
+from follower.conventions import TrackStatus
+
+WAITING, TRACKING = TrackStatus.WAITING, TrackStatus.TRACKING
+COASTING, LOST = TrackStatus.COASTING, TrackStatus.LOST
 
 P = FollowParams()
 KP_D, E0_D = P.distance_pid.kp, P.distance_pid.dead_band
@@ -234,7 +230,7 @@ def test_non_finite_inputs_never_give_non_finite_outputs():
     rng = np.random.default_rng(11)
     memory_finite = FollowMemory(distance_integral=0.2, distance_E=0.1, bearing_integral=-0.1,
                                  bearing_E=0.05, last_bearing_rad=0.3, active=True)
-    cases = list(itertools.product([WAITING, TRACKING, COASTING, LOST], VALUES, VALUES))
+    cases = list(itertools.product(list(TrackStatus), VALUES, VALUES))
     for status, d, phi in cases:
         others = rng.choice(VALUES, size=4)
         for free_way in (True, False):
@@ -258,7 +254,8 @@ def test_outputs_stay_within_the_limits_for_random_inputs():
     for _ in range(500):
         v, omega, memory = step(
             d=float(rng.uniform(-1, 8)), phi=float(rng.uniform(-math.pi, math.pi)),
-            status=int(rng.integers(0, 4)), steering=float(rng.uniform(-math.pi, math.pi)),
+            status=int(rng.integers(0, len(TrackStatus))),
+            steering=float(rng.uniform(-math.pi, math.pi)),
             free_way=bool(rng.integers(0, 2)), speed_factor=float(rng.uniform(-0.5, 1.5)),
             forward=float(rng.uniform(-3, 3)), range_m=float(rng.uniform(0, 8)),
             memory=memory, params=params)

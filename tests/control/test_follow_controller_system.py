@@ -6,16 +6,12 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from follower.control.follow_controller import (
-    COASTING,
-    LOST,
-    TRACKING,
-    WAITING,
-    FollowMemory,
-    FollowParams,
-    follow_step,
-)
+from follower.control.follow_controller import FollowMemory, FollowParams, follow_step
 from follower.control.follow_controller_system import FollowController
+from follower.conventions import TrackStatus
+
+WAITING, TRACKING = TrackStatus.WAITING, TrackStatus.TRACKING
+COASTING, LOST = TrackStatus.COASTING, TrackStatus.LOST
 
 INPUTS = {"target_range_bearing": 2, "track_status": 1, "steering_direction": 1,
           "free_way": 1, "speed_factor": 1, "target_estimate": 4, "pose_estimate": 3}
@@ -199,7 +195,7 @@ def test_repeated_updates_match_iterating_the_pure_law():
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
-@pytest.mark.parametrize("status", [WAITING, TRACKING, COASTING, LOST])
+@pytest.mark.parametrize("status", list(TrackStatus))
 def test_non_finite_inputs_give_a_finite_command_and_state(status):
     nan, inf = math.nan, math.inf
     dut, context = make(range_bearing=(nan, inf), status=status, steering=nan, free_way=nan,

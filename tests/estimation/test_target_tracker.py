@@ -8,14 +8,10 @@ import pytest
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
+from follower.conventions import TrackStatus
 from follower.estimation import kalman
 from follower.estimation.target_geometry import measurement_to_world, world_to_measurement
-from follower.estimation.target_tracker import (
-    TrackerParams,
-    TrackManager,
-    TrackState,
-    TrackStatus,
-)
+from follower.estimation.target_tracker import TrackerParams, TrackManager, TrackState
 
 DT = 0.1
 NO_MEASUREMENT = [0.0, 0.0, 0.0, 0.0]

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from follower.conventions import TrackStatus
 from follower.estimation import kalman
 from follower.estimation.target_geometry import measurement_to_world, world_to_measurement
 from follower.estimation.target_tracker import TrackManager
-from follower.estimation.tracker_system import TargetTracker, TrackerParams, TrackStatus
+from follower.estimation.tracker_system import TargetTracker, TrackerParams
 
 INPUTS = {"measurement": 4, "pose_estimate": 3}
 OUTPUTS = {"target_estimate": 4, "target_covariance": 16, "track_status": 1,
