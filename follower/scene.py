@@ -1,270 +1,41 @@
-"""Scenes as typed data: the world a run simulates, loaded from YAML.
+"""Loading scenes: a YAML file checked, loaded and validated into a :class:`Scene`.
 
-A scene file holds one :class:`Scene`. It is checked against the dataclass schema node by
-node (so an error names the file, the line and the dotted field), loaded with
-:func:`pydrake.common.yaml.yaml_load_typed`, then validated for values (sizes, paths, files).
-Every problem raises :class:`follower.errors.UserError` with a one-line message such as::
+A scene file holds one :class:`~follower.scene_spec.Scene` (the schema lives in
+:mod:`follower.scene_spec`; its names are re-exported here). It is checked against the
+dataclass schema node by node (so an error names the file, the line and the dotted field),
+loaded with :func:`pydrake.common.yaml.yaml_load_typed`, then validated for values (sizes,
+paths, files). Every problem raises :class:`follower.errors.UserError` with a one-line
+message such as::
 
     scenes/bad.yaml:12: passers_by[0].path.waypoints_m: a path needs at least 2 points
 
-Positions in a scene are in the scene frame ``S`` (the map the scene author drew); the robot
-starts at ``robot.start_xy_m`` / ``robot.start_yaw_deg`` in ``S``, which defines the world
-frame ``W`` of :mod:`follower.conventions`.
+Fields the diagram derives (:data:`~follower.scene_spec.DERIVED_FIELDS`) are rejected, and
+:func:`scene_to_yaml` leaves them out, so a written scene loads again.
 """
 
 import dataclasses
 import math
 import types
 import typing
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 
-from follower.control.follow_controller import FollowParams
 from follower.errors import UserError
-from follower.estimation.target_tracker import TrackerParams
-from follower.perception.marker_detector_system import MarkerDetectorParams
-from follower.planning.vfh import VfhParams
-from follower.sensors.camera import CameraParams
-from follower.sensors.lidar import LidarParams
-from follower.world.marker import MarkerSpec
-
-RGBA = list[float]
-
-
-@dataclass(kw_only=True)
-class DriveSegment:
-    """One piece of a scripted (v, omega) profile: held for ``duration_s``."""
-
-    duration_s: float = 1.0
-    v_mps: float = 0.0
-    omega_radps: float = 0.0
-
-
-@dataclass(kw_only=True)
-class RobotSpec:
-    """The following robot: start pose, limits, and (until the follow stages exist) a script.
-
-    Attributes:
-        start_xy_m: start position in the scene frame [m].
-        start_yaw_deg: start heading in the scene frame [deg], counter-clockwise.
-        drive: scripted (v, omega) profile; after its end the robot stops.
-        max_speed_mps: top forward speed (thesis: 2.5 m/s).
-        max_omega_radps: top angular speed.
-        max_accel_mps2: forward acceleration limit (step commands make the wheels slip).
-        max_angular_accel_radps2: angular acceleration limit.
-        max_lateral_accel_mps2: limit on |v omega| (the tyres' grip; beyond it, it spins out).
-        wheel_damping_Nms: PD actuator velocity gain of the wheel joints [N m s / rad].
-    """
-
-    start_xy_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    start_yaw_deg: float = 0.0
-    drive: list[DriveSegment] = field(default_factory=list)
-    max_speed_mps: float = 2.5
-    max_omega_radps: float = 3.0
-    max_accel_mps2: float = 1.5
-    max_angular_accel_radps2: float = 6.0
-    max_lateral_accel_mps2: float = 3.0
-    wheel_damping_Nms: float = 50.0
-
-
-@dataclass(kw_only=True)
-class MarkerPlacement:
-    """A marker worn by a person (or carried by the leader robot).
-
-    Attributes:
-        marker: what is printed (ArUco id from a dictionary, or a template image).
-        placement: ``"back"`` (faces away from the walking direction: towards a follower) or
-            ``"chest"``.
-        height_m: height of the marker centre above the ground [m].
-    """
-
-    marker: MarkerSpec = field(default_factory=MarkerSpec)
-    placement: str = "back"
-    height_m: float = 1.0
-
-
-@dataclass(kw_only=True)
-class PathSpec:
-    """A walked path: straight segments between waypoints at a constant speed.
-
-    Attributes:
-        waypoints_m: [[x, y], ...] in the scene frame, at least two [m].
-        speed_mps: walking speed along the path.
-        start_time_s: the person stands at the first waypoint until then.
-        turn_time_s: time spent turning the body at each corner (centred on the corner).
-    """
-
-    waypoints_m: list[list[float]] = field(default_factory=list)
-    speed_mps: float = 1.0
-    start_time_s: float = 0.0
-    turn_time_s: float = 0.6
-
-
-@dataclass(kw_only=True)
-class PersonSpec:
-    """A walking person: torso + head, seen by camera and lidar, walks through obstacles.
-
-    Attributes:
-        name: unique name (model instance name; recording channel ``person.<name>.pose``).
-        path: where and how fast the person walks.
-        marker: a worn marker, or none (``marker: null`` / omitted).
-        shirt_rgba: torso colour.
-        height_m: standing height.
-        radius_m: torso radius (also the proximity shape seen by the lidar).
-    """
-
-    name: str = "person"
-    path: PathSpec = field(default_factory=PathSpec)
-    marker: MarkerPlacement | None = None
-    shirt_rgba: RGBA = field(default_factory=lambda: [0.2, 0.35, 0.8, 1.0])
-    height_m: float = 1.75
-    radius_m: float = 0.2
-
-
-@dataclass(kw_only=True)
-class LeaderSpec:
-    """The thesis's leader robot (fig. 5.1): the robot model carrying a marker on its mast.
-
-    Attributes:
-        name: model instance name.
-        start_xy_m, start_yaw_deg: start pose in the scene frame.
-        drive: its scripted (v, omega) profile (the thesis drove it from the keyboard).
-        marker: the marker on the back of its mast (``placement`` is ignored).
-    """
-
-    name: str = "leader"
-    start_xy_m: list[float] = field(default_factory=lambda: [1.0, 0.0])
-    start_yaw_deg: float = 0.0
-    drive: list[DriveSegment] = field(default_factory=list)
-    marker: MarkerPlacement = field(default_factory=MarkerPlacement)
-
-
-@dataclass(kw_only=True)
-class ObstacleSpec:
-    """A static primitive welded to the ground.
-
-    Attributes:
-        name: unique name.
-        shape: ``"box"``, ``"cylinder"`` or ``"sphere"``.
-        size_m: box [lx, ly, lz]; cylinder [radius, length]; sphere [radius].
-        xy_m: position of the centre in the scene frame [m].
-        z_m: height of the centre; omitted (NaN) = resting on the ground.
-        yaw_deg: rotation about the vertical.
-        rgba: colour.
-        solid: True = collides and is seen by the lidar; False = foliage: seen by the camera
-            (hides the marker) but not solid for the lidar or for contact.
-    """
-
-    name: str = "obstacle"
-    shape: str = "box"
-    size_m: list[float] = field(default_factory=lambda: [0.5, 0.5, 0.5])
-    xy_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    z_m: float = math.nan
-    yaw_deg: float = 0.0
-    rgba: RGBA = field(default_factory=lambda: [0.6, 0.6, 0.6, 1.0])
-    solid: bool = True
-
-    def centre_z_m(self) -> float:
-        """Height of the centre: ``z_m``, or half the height (resting on the ground)."""
-        if not math.isnan(self.z_m):
-            return self.z_m
-        if self.shape == "box":
-            return self.size_m[2] / 2.0
-        if self.shape == "cylinder":
-            return self.size_m[1] / 2.0
-        return self.size_m[0]
-
-
-@dataclass(kw_only=True)
-class FollowSettings:
-    """Parameters of the follow stages (used when ``robot.drive`` is empty).
-
-    Some fields are derived when the diagram is built, so one value cannot disagree with
-    another (what is set for them here is replaced):
-
-    * ``detector.marker`` and ``detector.camera``: the scene's target marker and ``camera``;
-      ``detector.detector`` is ``"correlation"`` for a picture (``template_image``) marker;
-    * the frame rate is ``detector.rate_hz`` (each detection renders one frame;
-      ``camera.rate_hz`` is not used); ``tracker.period_s`` and ``controller.period_s`` are
-      the frame period; ``tracker.offset_s`` and ``controller.offset_s`` are one and three
-      plant steps after ``detector.offset_s`` (the VFH+ planner runs in between);
-    * ``tracker.camera_offset_m``: from the robot model's ``camera_optical`` frame;
-      ``tracker.reference_distance_m``: ``controller.reference_distance_m``;
-    * ``lidar.seed``: the scene's seed.
-
-    Attributes:
-        camera: the robot's camera (standard: 512 x 512, 60 deg).
-        detector: the marker detector (ArUco or correlation; rate, measurement formulas).
-        tracker: the target tracker (Kalman filter and track management).
-        lidar: the 2D laser rangefinder.
-        vfh: the VFH+ obstacle-avoidance planner.
-        controller: the two PIDs, feed-forward, braking and the search behaviour.
-    """
-
-    camera: CameraParams = field(default_factory=CameraParams)
-    detector: MarkerDetectorParams = field(default_factory=MarkerDetectorParams)
-    tracker: TrackerParams = field(default_factory=TrackerParams)
-    lidar: LidarParams = field(default_factory=LidarParams)
-    vfh: VfhParams = field(default_factory=VfhParams)
-    controller: FollowParams = field(default_factory=FollowParams)
-
-
-@dataclass(kw_only=True)
-class Scene:
-    """A world to simulate.
-
-    Attributes:
-        name: short name (defaults to the file stem).
-        description: one paragraph for people.
-        seed: default seed of every random draw (``follower run --seed`` overrides it).
-        duration_s: default simulated time.
-        time_step_s: plant discrete time step (standard: 0.01 s).
-        robot: the following robot.
-        follow: parameters of the follow stages (camera, detector, tracker, lidar, VFH+,
-            controller), used when ``robot.drive`` is empty and there is a target marker
-            (:meth:`follows`).
-        target: the followed person (wears the target marker), or none.
-        leader: the leader robot (the target in the robot-follows-robot experiment), or none.
-        passers_by: other people (obstacles for the robot; may wear other markers).
-        obstacles: static primitives.
-    """
-
-    name: str = ""
-    description: str = ""
-    seed: int = 0
-    duration_s: float = 30.0
-    time_step_s: float = 0.01
-    robot: RobotSpec = field(default_factory=RobotSpec)
-    follow: FollowSettings = field(default_factory=FollowSettings)
-    target: PersonSpec | None = None
-    leader: LeaderSpec | None = None
-    passers_by: list[PersonSpec] = field(default_factory=list)
-    obstacles: list[ObstacleSpec] = field(default_factory=list)
-
-    def people(self) -> list[PersonSpec]:
-        """The target (if any) then the passers-by."""
-        return ([self.target] if self.target is not None else []) + list(self.passers_by)
-
-    def follows(self) -> bool:
-        """True if the robot runs the follow stages: no scripted drive and a marker to follow.
-
-        Otherwise it drives ``robot.drive`` (an empty script: it stands still).
-        """
-        return not self.robot.drive and self.target_marker() is not None
-
-    def target_marker(self) -> MarkerPlacement | None:
-        """The marker the robot follows: the leader's, else the target person's."""
-        if self.leader is not None:
-            return self.leader.marker
-        if self.target is not None:
-            return self.target.marker
-        return None
-
-
-# ----------------------------------------------------------------------------------------
-# Loading with locations.
+from follower.scene_spec import (  # noqa: F401  (re-exported: the scene's schema)
+    DERIVED_FIELDS,
+    DriveSegment,
+    DriveSettings,
+    FollowSettings,
+    LeaderSpec,
+    MarkerPlacement,
+    ObstacleSpec,
+    OdometrySettings,
+    PathSpec,
+    PersonSpec,
+    RobotSpec,
+    Scene,
+)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -354,9 +125,12 @@ def _check_node(node, schema, path: str, filename: str, lines: dict[str, int]) -
             child = f"{path}.{key}" if path else key
             lines[child] = key_node.start_mark.line + 1
             if key not in fields:
-                known = ", ".join(fields)
+                known = ", ".join(f for f in fields if f"{path}.{f}" not in DERIVED_FIELDS)
                 _fail(filename, lines, child,
                       f"unknown field of {schema.__name__} (known: {known})")
+            if child in DERIVED_FIELDS:
+                _fail(filename, lines, child, f"is not set in a scene: the diagram derives "
+                      f"it from {DERIVED_FIELDS[child]}")
             _check_node(value_node, hints[key], child, filename, lines)
         return
     if origin is list:
@@ -485,7 +259,8 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
         fail("follow.detector.rate_hz", f"must be at most a quarter of the plant rate "
              f"({1.0 / scene.time_step_s / 4.0:g} Hz): detector, tracker, planner and "
              f"controller run one plant step apart, got {scene.follow.detector.rate_hz}")
-    for stage in ("camera", "detector", "tracker", "lidar", "vfh", "controller"):
+    for stage in ("camera", "detector", "tracker", "lidar", "vfh", "controller", "odometry",
+                  "drive"):
         try:
             getattr(scene.follow, stage).validate()
         except ValueError as error:
@@ -493,7 +268,16 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
 
 
 def scene_to_yaml(scene: Scene) -> str:
-    """The resolved scene as YAML (what a run actually used)."""
+    """The resolved scene as YAML (what a run used), without the derived fields: it loads
+    again with :func:`load_scene` and gives the same run."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    return yaml_dump_typed(scene)
+    data = yaml.safe_load(yaml_dump_typed(scene))
+    for dotted in DERIVED_FIELDS:
+        *parents, leaf = dotted.split(".")
+        node = data
+        for key in parents:
+            node = node.get(key, {}) if isinstance(node, dict) else {}
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)

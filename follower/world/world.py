@@ -55,33 +55,18 @@ from pydrake.multibody.tree import (
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from follower.scene import DriveSegment, MarkerPlacement, ObstacleSpec, PersonSpec, Scene
+from follower.control.diff_drive import DiffDriveParams
+from follower.control.diff_drive_system import DiffDriveCommand
+from follower.scene_spec import MarkerPlacement, ObstacleSpec, PersonSpec, Scene
 from follower.world.marker import add_marker_visual
+from follower.world.robot_model import (
+    CHASSIS,
+    ROBOT_SDF,
+    WHEEL_JOINTS,
+    RobotGeometry,
+    read_robot_geometry,
+)
 from follower.world.walk_path import walk_knots
-
-ROBOT_SDF = Path(__file__).resolve().parent.parent / "models" / "follower_robot.sdf"
-
-
-@dataclass(frozen=True, kw_only=True)
-class RobotGeometry:
-    """Kinematic constants of the robot model (must match ``follower_robot.sdf``).
-
-    Attributes:
-        wheel_radius_m: r_k of SPEC eq. 5.1.
-        half_track_m: r_r of SPEC eq. 5.1 (half the wheel separation).
-        camera_xyz_m: camera optical centre in B.
-        lidar_xyz_m: lidar mount in B.
-        footprint_radius_m: radius of a circle around B covering the robot.
-    """
-
-    wheel_radius_m: float = 0.10
-    half_track_m: float = 0.20
-    camera_xyz_m: tuple[float, float, float] = (0.12, 0.0, 1.00)
-    lidar_xyz_m: tuple[float, float, float] = (0.22, 0.0, 0.20)
-    footprint_radius_m: float = 0.32
-
-
-ROBOT = RobotGeometry()
 
 
 def xy_yaw_to_transform(x: float, y: float, yaw: float, z: float = 0.0) -> RigidTransform:
@@ -96,8 +81,8 @@ class RobotHandles:
     name: str
     instance: ModelInstanceIndex
     X_S0: RigidTransform  # start pose in the scene frame
-    drive: list[DriveSegment]
-    wheel_position_indices: tuple[int, int]  # (left, right) in the instance's state vector
+    wheel_position_indices: tuple[int, int] = (-1, -1)  # (left, right) in the instance's [q; v]
+    command: DiffDriveCommand | None = None  # its drive: velocity_command -> desired_state
 
 
 @dataclass
@@ -119,6 +104,7 @@ class World:
     scene_graph: object
     robot: RobotHandles
     leader: RobotHandles | None
+    geometry: RobotGeometry  # of the robot model (the leader is the same model)
     people: list[PersonHandles] = field(default_factory=list)
     obstacle_bodies: dict[str, object] = field(default_factory=dict)
     X_SW: RigidTransform = field(default_factory=RigidTransform)
@@ -180,20 +166,19 @@ def add_ground(plant) -> None:
     )
 
 
-def add_robot(plant, name: str, X_S0: RigidTransform, *, wheel_damping_Nms: float,
-              drive: list[DriveSegment]) -> RobotHandles:
+def add_robot(plant, name: str, X_S0: RigidTransform, *,
+              wheel_damping_Nms: float) -> RobotHandles:
     """Adds the robot model as instance ``name`` with PD (velocity) wheel actuators."""
     parser = Parser(plant, name)
     (instance,) = parser.AddModels(str(ROBOT_SDF))
     plant.RenameModelInstance(instance, name)
-    for joint_name in ("left_wheel_joint", "right_wheel_joint"):
+    for joint_name in WHEEL_JOINTS:
         # The SDF's <effort> limit makes the parser add the actuator (named after the joint).
         actuator = plant.GetJointActuatorByName(joint_name, instance)
         actuator.set_controller_gains(PdControllerGains(p=0.0, d=wheel_damping_Nms))
-    chassis = plant.GetBodyByName("chassis", instance)
+    chassis = plant.GetBodyByName(CHASSIS, instance)
     plant.SetDefaultFloatingBaseBodyPose(chassis, X_S0)
-    return RobotHandles(name=name, instance=instance, X_S0=X_S0, drive=list(drive),
-                        wheel_position_indices=(-1, -1))
+    return RobotHandles(name=name, instance=instance, X_S0=X_S0)
 
 
 def add_person(plant, person: PersonSpec, asset_dir: Path, *, is_target: bool) -> tuple:
@@ -295,12 +280,13 @@ def add_world(builder, scene: Scene, asset_dir: Path):
         asset_dir: folder for generated assets (marker textures and meshes).
 
     Returns:
-        :class:`World` (the plant is finalized; people's sources are connected).
-
-    The caller must connect every robot instance's ``desired_state`` input (e.g. from a
-    :class:`~follower.control.diff_drive_system.DiffDriveCommand`) before simulating: Drake
-    1.51 aborts the process (a DRAKE_DEMAND in its SAP solver) when some PD-controlled
-    actuators have a desired state and others do not.
+        :class:`World`: the plant is finalized, people's sources are connected, and each
+        robot's ``desired_state`` is driven by its own
+        :class:`~follower.control.diff_drive_system.DiffDriveCommand`
+        (``RobotHandles.command``), whose ``velocity_command`` input the caller connects; left
+        unconnected, that robot stands still. (Drake 1.51 aborts the process, a DRAKE_DEMAND
+        in its SAP solver, when some PD-controlled actuators have a desired state and others
+        do not: every robot's is always connected here.)
     """
     asset_dir = Path(asset_dir)
     asset_dir.mkdir(parents=True, exist_ok=True)
@@ -312,17 +298,15 @@ def add_world(builder, scene: Scene, asset_dir: Path):
 
     r = scene.robot
     X_SW = xy_yaw_to_transform(r.start_xy_m[0], r.start_xy_m[1], math.radians(r.start_yaw_deg))
-    robot = add_robot(plant, "robot", X_SW, wheel_damping_Nms=r.wheel_damping_Nms,
-                      drive=r.drive)
+    robot = add_robot(plant, "robot", X_SW, wheel_damping_Nms=r.wheel_damping_Nms)
     leader = None
     target_body, p_target_marker = None, None
     if scene.leader is not None:
         ld = scene.leader
         X_S0 = xy_yaw_to_transform(ld.start_xy_m[0], ld.start_xy_m[1],
                                    math.radians(ld.start_yaw_deg))
-        leader = add_robot(plant, ld.name, X_S0, wheel_damping_Nms=r.wheel_damping_Nms,
-                           drive=ld.drive)
-        chassis = plant.GetBodyByName("chassis", leader.instance)
+        leader = add_robot(plant, ld.name, X_S0, wheel_damping_Nms=r.wheel_damping_Nms)
+        chassis = plant.GetBodyByName(CHASSIS, leader.instance)
         # Marker board on the back of the mast, facing backwards (towards the follower).
         X_BM = marker_pose_on_body("back", 0.0, ld.marker.height_m)
         X_BM = RigidTransform(X_BM.rotation(), [0.10 - 0.025, 0.0, ld.marker.height_m])
@@ -357,11 +341,15 @@ def add_world(builder, scene: Scene, asset_dir: Path):
         people.append(PersonHandles(spec=spec, instance=instance, trajectory=trajectory,
                                     source=source))
 
+    geometry = read_robot_geometry(plant, scene_graph, robot.instance)
+    drive_params = diff_drive_params(scene, geometry)
     for handles in [robot] + ([leader] if leader else []):
         handles.wheel_position_indices = tuple(
-            instance_position_index(plant, handles.instance, j)
-            for j in ("left_wheel_joint", "right_wheel_joint")
-        )
+            instance_position_index(plant, handles.instance, j) for j in WHEEL_JOINTS)
+        handles.command = builder.AddNamedSystem(f"{handles.name}_drive",
+                                                 DiffDriveCommand(drive_params))
+        builder.Connect(handles.command.GetOutputPort("desired_state"),
+                        plant.get_desired_state_input_port(handles.instance))
     if leader is None and scene.target is not None and scene.target.marker is not None:
         target = scene.target
         target_body = people_parts[0][2]
@@ -369,8 +357,20 @@ def add_world(builder, scene: Scene, asset_dir: Path):
             target.marker.placement, target.radius_m + MARKER_STANDOFF_M,
             target.marker.height_m).translation()
     return World(scene=scene, plant=plant, scene_graph=scene_graph, robot=robot, leader=leader,
-                 people=people, obstacle_bodies=obstacle_bodies, X_SW=X_SW,
+                 geometry=geometry, people=people, obstacle_bodies=obstacle_bodies, X_SW=X_SW,
                  target_body=target_body, p_target_marker=p_target_marker)
+
+
+def diff_drive_params(scene: Scene, geometry: RobotGeometry) -> DiffDriveParams:
+    """The drive of every robot: the scene's limits, the model's geometry times the scene's
+    calibration (``follow.drive``), updated every plant step."""
+    r, calibration = scene.robot, scene.follow.drive
+    return DiffDriveParams(
+        wheel_radius_m=geometry.wheel_radius_m * calibration.wheel_radius_scale,
+        half_track_m=geometry.half_track_m * calibration.half_track_scale,
+        max_speed_mps=r.max_speed_mps, max_omega_radps=r.max_omega_radps,
+        max_accel_mps2=r.max_accel_mps2, max_angular_accel_radps2=r.max_angular_accel_radps2,
+        max_lateral_accel_mps2=r.max_lateral_accel_mps2, period_s=scene.time_step_s)
 
 
 def instance_position_index(plant, instance, joint_name: str) -> int:

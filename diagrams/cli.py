@@ -1,7 +1,9 @@
 """The ``follower`` command line: ``run``, ``diagram``, ``detect``, ``bench-detectors``.
 
-Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
-``run(args) -> int``; this file only dispatches. User errors (:class:`UserError`) print one
+The command line is the application layer: it lives in ``diagrams/`` with the diagrams it
+runs, and the library (``follower/``) never imports it. Each subcommand lives in its own
+module exposing ``add_arguments(parser)`` and ``run(args) -> int``; this file only
+dispatches. User errors (:class:`UserError`) print one
 line and exit 2; Ctrl-C exits 130.
 """
 
@@ -9,20 +11,30 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 
 from follower.errors import UserError
 
 # subcommand -> (module, help). Modules are imported lazily so `follower --help` is instant.
 SUBCOMMANDS = {
-    "run": ("diagrams.follow", "simulate a scene; record, replay, live Meshcat"),
+    "run": ("diagrams.run_command", "simulate a scene; record, replay, live Meshcat"),
     "diagram": ("diagrams.follow_graph", "draw the wired diagram of a scene as SVG"),
     "detect": ("follower.perception.detect_cli", "run a marker detector on image files"),
     "bench-detectors": ("diagrams.detector_bench", "the thesis's table 5.1 for each detector"),
 }
 
 
+class _QuietDeformableWarning(logging.Filter):
+    """Drops Drake's warning that half-spaces do not take part in deformable contact (the
+    ground is a half-space; nothing here is deformable)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "deformable contact" not in record.getMessage()
+
+
 def main(argv: list[str] | None = None) -> int:
+    logging.getLogger("drake").addFilter(_QuietDeformableWarning())
     parser = argparse.ArgumentParser(prog="follower", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     argv = sys.argv[1:] if argv is None else argv
