@@ -1,88 +1,25 @@
-"""``MarkerDetector``: the Drake LeafSystem around the pure detectors and measurement."""
-
-
-from dataclasses import dataclass, field
+"""``MarkerDetector``: the Drake LeafSystem around :mod:`follower.perception.marker_detection`."""
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
-from follower.conventions import MEAS_BEARING, MEAS_RANGE, MEAS_STAMP, MEAS_VALID
-from follower.markers import MarkerSpec, marker_core_image
-from follower.perception.aruco import ArucoMarkerDetector, ArucoParams
-from follower.perception.correlation import CorrelationDetector, CorrelationParams
-from follower.perception.measurement import range_bearing
-from follower.sensors.camera import CameraParams, camera_matrix
+from follower.conventions import CORNERS_SIZE, MEASUREMENT_SIZE, SCALAR_SIZE
+from follower.perception.marker_detection import (
+    FRAME_CORNERS,
+    FRAME_DETECT_TIME,
+    FRAME_MARKER_ID,
+    FRAME_MEASUREMENT,
+    FRAME_SCORE,
+    MarkerDetectorParams,
+    detect_frame,
+    make_detector,
+    no_detection,
+)
+from follower.sensors.camera import camera_matrix
 
-# Discrete state layout: measurement (4) | corners (8) | marker_id | score | detect_time_s.
-_CORNERS = slice(4, 12)
-_ID, _SCORE, _TIME = 12, 13, 14
-_STATE_SIZE = 15
-
-
-@dataclass(kw_only=True)
-class MarkerDetectorParams:
-    """Parameters of :class:`MarkerDetector`.
-
-    Attributes:
-        detector: ``"aruco"`` or ``"correlation"``.
-        measurement: ``"exact"`` (PnP + atan) or ``"thesis"`` (eqs. 3.5-3.8).
-        rate_hz: detection rate [Hz] (each event renders one frame); usually the camera's.
-        offset_s: time of the first detection [s].
-        max_range_m: detections further than this are rejected [m].
-        marker: the target marker (dictionary + id, or template picture; size).
-        camera: the camera (intrinsics).
-        aruco: ArUco detector parameters (its dictionary is taken from ``marker``).
-        correlation: correlation detector parameters.
-    """
-
-    detector: str = "aruco"
-    measurement: str = "exact"
-    rate_hz: float = 10.0
-    offset_s: float = 0.0
-    max_range_m: float = 20.0
-    marker: MarkerSpec = field(default_factory=MarkerSpec)
-    camera: CameraParams = field(default_factory=CameraParams)
-    aruco: ArucoParams = field(default_factory=ArucoParams)
-    correlation: CorrelationParams = field(default_factory=CorrelationParams)
-
-    def validate(self) -> None:
-        if self.detector not in ("aruco", "correlation"):
-            raise ValueError("MarkerDetectorParams.detector must be 'aruco' or 'correlation', "
-                             f"got {self.detector!r}")
-        if self.measurement not in ("exact", "thesis"):
-            raise ValueError("MarkerDetectorParams.measurement must be 'exact' or 'thesis', "
-                             f"got {self.measurement!r}")
-        if not self.rate_hz > 0.0:
-            raise ValueError(f"MarkerDetectorParams.rate_hz must be > 0, got {self.rate_hz}")
-        if not self.max_range_m > 0.0:
-            raise ValueError("MarkerDetectorParams.max_range_m must be > 0")
-        self.marker.validate()
-        self.camera.validate()
-
-
-def make_detector(params: MarkerDetectorParams):
-    """The pure detector for ``params`` (target id set from the marker for ArUco)."""
-    if params.detector == "aruco":
-        if params.marker.template_image:
-            raise ValueError("MarkerDetectorParams.detector 'aruco' needs an ArUco marker, "
-                             "but marker.template_image is set")
-        aruco = ArucoParams(**{**params.aruco.__dict__,
-                               "dictionary": params.marker.aruco_dictionary,
-                               "target_ids": [int(params.marker.aruco_id)]})
-        return ArucoMarkerDetector(aruco)
-    return CorrelationDetector(marker_core_image(params.marker), params.correlation)
-
-
-def select_target(result, params: MarkerDetectorParams):
-    """The target detection of a frame (best score; right id for ArUco) or None."""
-    candidates = result.detections
-    if params.detector == "aruco":
-        candidates = [d for d in candidates if d.marker_id == int(params.marker.aruco_id)]
-    if not candidates:
-        return None
-    return max(candidates, key=lambda d: d.score)
+__all__ = ["MarkerDetector", "MarkerDetectorParams"]
 
 
 class MarkerDetector(LeafSystem):
@@ -100,83 +37,78 @@ class MarkerDetector(LeafSystem):
         - score
         - detect_time_s
 
+    Ports (layouts of :mod:`follower.conventions` and
+    :mod:`follower.perception.marker_detection`):
+
+    * ``color_image``: ``ImageRgba8U`` of ``params.camera.width_px`` x ``height_px`` [px].
+    * ``measurement``: ``[valid, range_m, bearing_rad, stamp_s]`` of the target marker, seen
+      from the camera (bearing positive to the left); ``valid`` 1.0 or 0.0.
+    * ``corners``: ``[x0_px, y0_px, ..., x3_px, y3_px]`` (top-left, top-right, bottom-right,
+      bottom-left of the printed marker), image pixels.
+    * ``marker_id``: ``[id]``, -1 for a template or no detection.
+    * ``score``: ``[r]``, the Pearson correlation [1] (correlation detector) or 1.0 (ArUco).
+    * ``detect_time_s``: ``[t_s]``, the detector's wall time [s] (diagnostic only, not
+      deterministic).
+
     Args:
-        params: :class:`MarkerDetectorParams`.
+        params: :class:`~follower.perception.marker_detection.MarkerDetectorParams`
+            (defaults if None).
 
-    Every ``1 / rate_hz`` s (periodic discrete update) the system evaluates
-    ``color_image`` (this renders the frame), runs the detector, keeps only the configured
-    target (its id for ArUco; the best score above threshold for correlation), and stores
+    Every ``1 / rate_hz`` s from ``offset_s`` (periodic discrete update) the system evaluates
+    ``color_image`` (this renders the frame) and stores
 
-        measurement = [valid, range_m, bearing_rad, stamp_s]   (follower.conventions)
-        corners     = [x0, y0, ..., x3, y3]  (top-left, top-right, bottom-right, bottom-left)
-        marker_id   = [id]  (-1 for a template or no detection)
-        score       = [Pearson r or 1.0]
-        detect_time_s = [wall time of the detector]  (diagnostic only, not deterministic)
+        state = detect_frame(color_image, t)   (follower.perception.marker_detection)
 
-    ``stamp_s`` is the time of the frame. When the target is not seen, ``valid = 0`` and
-    range, bearing, corners are zeros. Outputs are state: no direct feedthrough.
+    i.e. runs the detector, keeps only the configured target (its id for ArUco; the best score
+    above threshold for correlation) and measures its range and bearing; ``stamp_s = t``, the
+    time of the frame. When the target is not seen, ``valid = 0`` and range, bearing, corners
+    are zeros. The outputs are slices of the state: no direct feedthrough.
     """
 
     def __init__(self, params: MarkerDetectorParams | None = None):
         super().__init__()
-        self.params = params or MarkerDetectorParams()
-        self.params.validate()
-        self._detector = make_detector(self.params)
-        self._K = camera_matrix(self.params.camera)
-        self.color_image_input = self.DeclareAbstractInputPort(
-            "color_image", AbstractValue.Make(ImageRgba8U(self.params.camera.width_px,
-                                                          self.params.camera.height_px)))
-        initial = np.zeros(_STATE_SIZE)
-        initial[_ID] = -1.0
-        self._state_index = self.DeclareDiscreteState(initial)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=1.0 / self.params.rate_hz,
-                                                offset_sec=self.params.offset_s,
+        self._params = params if params is not None else MarkerDetectorParams()
+        self._params.validate()
+        self._detector = make_detector(self._params)
+        self._K = camera_matrix(self._params.camera)
+
+        self._color_image_input = self.DeclareAbstractInputPort(
+            "color_image", AbstractValue.Make(ImageRgba8U(self._params.camera.width_px,
+                                                          self._params.camera.height_px)))
+        self._state_index = self.DeclareDiscreteState(no_detection(0.0))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=1.0 / self._params.rate_hz,
+                                                offset_sec=self._params.offset_s,
                                                 update=self._update)
 
-        def slice_output(name, sl):
-            size = len(range(_STATE_SIZE)[sl])
-
+        def slice_output(name, size, part):
             def calc(context, output):
                 output.SetFromVector(context.get_discrete_state(self._state_index)
-                                     .get_value()[sl])
+                                     .get_value()[part])
 
             return self.DeclareVectorOutputPort(
                 name, BasicVector(size), calc,
                 prerequisites_of_calc={self.discrete_state_ticket(self._state_index)})
 
-        self.measurement_output = slice_output("measurement", slice(0, 4))
-        self.corners_output = slice_output("corners", _CORNERS)
-        self.marker_id_output = slice_output("marker_id", slice(_ID, _ID + 1))
-        self.score_output = slice_output("score", slice(_SCORE, _SCORE + 1))
-        self.detect_time_output = slice_output("detect_time_s", slice(_TIME, _TIME + 1))
+        self._measurement_output = slice_output("measurement", MEASUREMENT_SIZE,
+                                                FRAME_MEASUREMENT)
+        self._corners_output = slice_output("corners", CORNERS_SIZE, FRAME_CORNERS)
+        self._marker_id_output = slice_output(
+            "marker_id", SCALAR_SIZE, slice(FRAME_MARKER_ID, FRAME_MARKER_ID + 1))
+        self._score_output = slice_output("score", SCALAR_SIZE,
+                                          slice(FRAME_SCORE, FRAME_SCORE + 1))
+        self._detect_time_s_output = slice_output(
+            "detect_time_s", SCALAR_SIZE, slice(FRAME_DETECT_TIME, FRAME_DETECT_TIME + 1))
+
+    @property
+    def params(self) -> MarkerDetectorParams:
+        return self._params
 
     def detect_frame(self, rgba: np.ndarray, stamp_s: float) -> np.ndarray:
-        """The new state vector for one frame (pure; used by the update and by tests)."""
-        state = np.zeros(_STATE_SIZE)
-        state[_ID] = -1.0
-        state[MEAS_STAMP] = stamp_s
-        result = self._detector.detect(rgba)
-        state[_TIME] = result.time_s
-        target = select_target(result, self.params)
-        if target is None:
-            return state
-        m = range_bearing(target.corners, self.params.marker.size_m, self._K,
-                          self.params.camera.width_px, self.params.measurement)
-        if m is None or not m.range_m <= self.params.max_range_m:
-            return state
-        state[MEAS_VALID] = 1.0
-        state[MEAS_RANGE] = m.range_m
-        state[MEAS_BEARING] = m.bearing_rad
-        state[_CORNERS] = np.asarray(target.corners, float).ravel()
-        state[_ID] = target.marker_id
-        state[_SCORE] = target.score
-        if not np.all(np.isfinite(state)):
-            state = np.zeros(_STATE_SIZE)
-            state[_ID] = -1.0
-            state[MEAS_STAMP] = stamp_s
-        return state
+        """The new state for one frame (pure; see :mod:`follower.perception.marker_detection`)."""
+        return detect_frame(rgba, stamp_s, detector=self._detector, params=self._params,
+                            camera_matrix=self._K)
 
     def _update(self, context, discrete_state):
-        image = self.color_image_input.Eval(context)
+        image = self._color_image_input.Eval(context)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             self.detect_frame(image.data, context.get_time()))

@@ -9,6 +9,7 @@ from pydrake.systems.sensors import ImageRgba8U
 
 from follower.conventions import MEAS_BEARING, MEAS_RANGE, MEAS_STAMP, MEAS_VALID
 from follower.markers import MarkerSpec
+from follower.perception.marker_detection import FRAME_MARKER_ID
 from follower.perception.marker_detector_system import MarkerDetector, MarkerDetectorParams
 
 
@@ -29,18 +30,18 @@ def test_periodic_detection_on_fixed_frame(bench, detector):
     names = [dut.get_output_port(i).get_name() for i in range(dut.num_output_ports())]
     assert names == ["measurement", "corners", "marker_id", "score", "detect_time_s"]
     context = dut.CreateDefaultContext()
-    dut.color_image_input.FixValue(context, _image(rgba))
-    np.testing.assert_allclose(dut.measurement_output.Eval(context), [0.0, 0.0, 0.0, 0.0])
+    dut.GetInputPort("color_image").FixValue(context, _image(rgba))
+    np.testing.assert_allclose(dut.GetOutputPort("measurement").Eval(context), [0.0, 0.0, 0.0, 0.0])
     simulator = Simulator(dut, context)
     simulator.AdvanceTo(0.3)  # events at 0.0 and 0.2
-    m = dut.measurement_output.Eval(context)
+    m = dut.GetOutputPort("measurement").Eval(context)
     assert m[MEAS_VALID] == 1.0
     np.testing.assert_allclose(m[MEAS_STAMP], 0.2)
     np.testing.assert_allclose(m[MEAS_RANGE], math.hypot(2.0, 0.3), rtol=0.03)
     np.testing.assert_allclose(m[MEAS_BEARING], math.atan2(0.3, 2.0), atol=math.radians(0.5))
-    corners = dut.corners_output.Eval(context).reshape(4, 2)
+    corners = dut.GetOutputPort("corners").Eval(context).reshape(4, 2)
     assert corners[0, 0] < corners[1, 0] and corners[0, 1] < corners[3, 1]  # TL, TR, BR, BL
-    assert dut.marker_id_output.Eval(context)[0] == (0 if detector == "aruco" else -1)
+    assert dut.GetOutputPort("marker_id").Eval(context)[0] == (0 if detector == "aruco" else -1)
 
 
 def test_only_the_target_id_counts(tmp_path):
@@ -54,7 +55,7 @@ def test_only_the_target_id_counts(tmp_path):
     for target_id, lateral in ((0, -0.5), (7, 0.4)):
         dut = MarkerDetector(MarkerDetectorParams(marker=MarkerSpec(aruco_id=target_id)))
         state = dut.detect_frame(rgba, 1.0)
-        assert state[MEAS_VALID] == 1.0 and state[12] == target_id
+        assert state[MEAS_VALID] == 1.0 and state[FRAME_MARKER_ID] == target_id
         distance = 2.5 if target_id == 0 else 1.5
         np.testing.assert_allclose(state[MEAS_BEARING], math.atan2(lateral, distance),
                                    atol=math.radians(0.5))
