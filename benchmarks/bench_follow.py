@@ -9,7 +9,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from diagrams.follow import simulate
+from diagrams.follow import run_scene
 from follower.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,7 +22,7 @@ def run(path: Path, **overrides) -> tuple[float, dict]:
         setattr(scene.robot, key, value)
     with tempfile.TemporaryDirectory() as assets:
         start = time.perf_counter()
-        result, _ = simulate(scene, duration_s=DURATION_S, asset_dir=Path(assets))
+        result, _ = run_scene(scene, duration_s=DURATION_S, asset_dir=Path(assets))
         wall = time.perf_counter() - start
     return DURATION_S / wall, result.metrics
 

@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
+from follower.markers import MarkerSpec
 from follower.perception.detection import diagonal_intersection
 from follower.perception.preprocess import side_lengths
 from follower.sensors.camera import CameraParams, intrinsics
-from follower.world.marker import MarkerSpec
 
 # Standard robot camera mount (base frame B at the axle midpoint on the ground).
 CAMERA_POSITION_B_M = (0.12, 0.0, 1.0)
@@ -260,9 +260,9 @@ def matches_truth(corners, true_corners, params: BenchParams) -> bool:
 
 def make_detectors(marker: MarkerSpec):
     """The two detectors of the bench, tuned, for ``marker``."""
+    from follower.markers import marker_core_image
     from follower.perception.aruco import ArucoMarkerDetector, ArucoParams
     from follower.perception.correlation import CorrelationDetector
-    from follower.world.marker import marker_core_image
 
     return {
         "correlation": CorrelationDetector(marker_core_image(marker)),

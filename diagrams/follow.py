@@ -26,7 +26,7 @@ from diagrams.follower_stack import (
     odometry_params,
 )
 from diagrams.station import Station, build_station
-from follower.runner import MetricSettings, Simulation
+from follower.runner import MetricSettings, RunResult, Simulation, simulate
 from follower.scene_spec import Scene
 
 POSE_FIELDS = ("x_m", "y_m", "heading_rad")
@@ -156,4 +156,17 @@ def frame_meshcat(meshcat, scene: Scene) -> None:
                           target_in_world=[*centre, 0.0])
 
 
-__all__ = ["build", "frame_meshcat", "FollowDiagram", "POSE_FIELDS"]
+def run_scene(scene: Scene, *, duration_s: float, asset_dir: Path, meshcat=None,
+              **simulate_args) -> tuple[RunResult, FollowDiagram]:
+    """:func:`build` then :func:`follower.runner.simulate` (for tests, notebooks, sweeps).
+
+    ``simulate_args`` go to :func:`~follower.runner.simulate` (``record_html``,
+    ``progress``, ``on_interrupt`` ...). Returns the result and the built diagram.
+    """
+    follow = build(scene, asset_dir=asset_dir, meshcat=meshcat)
+    if meshcat is not None:
+        simulate_args.setdefault("on_initialized", lambda: frame_meshcat(meshcat, scene))
+    return simulate(follow, duration_s=duration_s, **simulate_args), follow
+
+
+__all__ = ["build", "run_scene", "frame_meshcat", "FollowDiagram", "POSE_FIELDS"]

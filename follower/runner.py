@@ -11,6 +11,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from pydrake.systems.analysis import Simulator
+
 from follower.evaluation.metrics import compute_metrics
 from follower.recording import Recording
 
@@ -134,8 +136,6 @@ def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
     Returns:
         the result (``completed`` True).
     """
-    from pydrake.systems.analysis import Simulator
-
     simulator = Simulator(sim.diagram)
     simulator.set_target_realtime_rate(0.0)
     context = simulator.get_mutable_context()

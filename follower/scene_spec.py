@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from follower.control.follow_controller import FollowParams
 from follower.estimation.odometry import INTEGRATION_METHODS
 from follower.estimation.target_tracker import TrackerParams
-from follower.perception.marker_detector_system import MarkerDetectorParams
+from follower.markers import MarkerSpec
+from follower.perception.marker_detection import MarkerDetectorParams
 from follower.planning.vfh import VfhParams
 from follower.sensors.camera import CameraParams
 from follower.sensors.lidar import LidarParams
-from follower.world.marker import MarkerSpec
 
 RGBA = list[float]
 

@@ -88,7 +88,7 @@ def drive_robot(segments, duration_s, tmp_path, **robot_fields):
     instance = follow.world.robot.instance
     chassis = plant.GetBodyByName("chassis", instance)
     joints = [plant.GetJointByName(n, instance) for n in ("left_wheel_joint", "right_wheel_joint")]
-    command = follow.diagram.GetSubsystemByName("robot_drive")
+    command = follow.world.robot.command
     command_context = command.GetMyContextFromRoot(root)
     rows = []
     for t in np.arange(SAMPLE_OFFSET_S, duration_s, SAMPLE_S):

@@ -16,9 +16,9 @@ from diagrams.detector_bench import (
     stable_limit,
     sweep,
 )
+from follower.markers import MarkerSpec
 from follower.perception.detection import Detection, DetectionResult
 from follower.sensors.camera import CameraParams
-from follower.world.marker import MarkerSpec
 
 
 def test_limits_closed_form():

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from diagrams.follow import simulate
+from diagrams.follow import run_scene
 from follower.evaluation.metrics import true_distance_bearing
 from follower.scene import load_scene
 
@@ -21,7 +21,7 @@ DURATION_S = 10.0
 @pytest.fixture(scope="module")
 def leader_run(tmp_path_factory):
     scene = load_scene(LEADER)
-    result, _ = simulate(scene, duration_s=DURATION_S,
+    result, _ = run_scene(scene, duration_s=DURATION_S,
                          asset_dir=tmp_path_factory.mktemp("assets"))
     return scene, result
 
@@ -86,8 +86,8 @@ def test_estimates_are_close_to_the_truth(leader_run):
 
 def test_same_seed_gives_an_identical_recording(tmp_path):
     scene_a, scene_b = load_scene(LEADER), load_scene(LEADER)
-    a, _ = simulate(scene_a, duration_s=2.5, asset_dir=tmp_path / "a")
-    b, _ = simulate(scene_b, duration_s=2.5, asset_dir=tmp_path / "b")
+    a, _ = run_scene(scene_a, duration_s=2.5, asset_dir=tmp_path / "a")
+    b, _ = run_scene(scene_b, duration_s=2.5, asset_dir=tmp_path / "b")
     assert sorted(a.recording) == sorted(b.recording)
     for name, channel in a.recording.items():
         other = b.recording[name]
@@ -108,7 +108,7 @@ def test_same_seed_gives_an_identical_recording(tmp_path):
     "Stopping at > 0.8 m needs a longer follow distance or a detector/tracker with less lag"))
 def test_when_the_person_stops_the_robot_stops_near_the_reference(tmp_path):
     scene = load_scene(ROOT / "scenes" / "empty.yaml")
-    result, _ = simulate(scene, duration_s=18.0, asset_dir=tmp_path)
+    result, _ = run_scene(scene, duration_s=18.0, asset_dir=tmp_path)
     rec = result.recording
     t = rec["robot.pose_true"].t
     d, _ = true_distance_bearing(rec, t)

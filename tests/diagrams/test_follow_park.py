@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from diagrams.follow import simulate
+from diagrams.follow import run_scene
 from follower.evaluation.metrics import true_distance_bearing
 from follower.scene import load_scene
 
@@ -22,7 +22,7 @@ TRACKING = 1
 @pytest.fixture(scope="module")
 def park(tmp_path_factory):
     scene = load_scene(ROOT / "scenes" / "thesis_park.yaml")
-    result, _ = simulate(scene, duration_s=16.0, asset_dir=tmp_path_factory.mktemp("assets"))
+    result, _ = run_scene(scene, duration_s=16.0, asset_dir=tmp_path_factory.mktemp("assets"))
     return scene, result
 
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import diagrams.follow as follow_module
-from follower.cli import main
+import follower.runner as runner_module
+from diagrams.cli import main
 from follower.recording import Recording
 from follower.scene import load_scene
 
@@ -177,7 +177,7 @@ class _StopAfter:
         self.seen = 0
         stopper = self
 
-        class Interrupted(follow_module.Simulator):
+        class Interrupted(runner_module.Simulator):
             def AdvanceTo(self, t):
                 stopper.seen += 1
                 if stopper.seen > stopper.calls:
@@ -189,7 +189,7 @@ class _StopAfter:
 
 def test_ctrl_c_keeps_a_valid_partial_recording(tmp_path, monkeypatch, capfd):
     stop = _StopAfter(2, KeyboardInterrupt())  # 2 chunks of 0.5 s, then Ctrl-C
-    monkeypatch.setattr(follow_module, "Simulator", stop.cls)
+    monkeypatch.setattr(runner_module, "Simulator", stop.cls)
     scene = ROOT / "scenes" / "thesis_park.yaml"
     out = tmp_path / "rec"
     assert run_cli(scene, "--duration", 5.0, "--record", out) == 130
@@ -204,7 +204,7 @@ def test_ctrl_c_keeps_a_valid_partial_recording(tmp_path, monkeypatch, capfd):
 
 def test_an_exception_mid_run_keeps_the_recording_and_propagates(tmp_path, monkeypatch):
     stop = _StopAfter(1, RuntimeError("solver exploded"))
-    monkeypatch.setattr(follow_module, "Simulator", stop.cls)
+    monkeypatch.setattr(runner_module, "Simulator", stop.cls)
     scene = ROOT / "scenes" / "empty.yaml"
     out = tmp_path / "rec"
     with pytest.raises(RuntimeError, match="solver exploded"):

@@ -23,7 +23,7 @@ import math
 import numpy as np
 import pytest
 
-from diagrams.follow import simulate
+from diagrams.follow import run_scene
 from follower.conventions import wrap_angle
 from follower.estimation.odometry import OdometryParams, odometry_step
 from follower.estimation.odometry_system import Odometry
@@ -95,7 +95,7 @@ def run_drive(tmp_path, segments, duration_s, start="[0.0, 0.0]", yaw_deg=0.0):
     scene = load_scene_text(
         f"robot:\n  start_xy_m: {start}\n  start_yaw_deg: {yaw_deg}\n  drive:\n"
         + "\n".join(lines) + "\n", filename="drive.yaml")
-    result, _ = simulate(scene, duration_s=duration_s, asset_dir=tmp_path)
+    result, _ = run_scene(scene, duration_s=duration_s, asset_dir=tmp_path)
     odometry = result.recording["robot.pose_odometry"]
     truth = result.recording["robot.pose_true"]
     np.testing.assert_allclose(odometry.t, truth.t)

@@ -5,7 +5,7 @@ import json
 import cv2
 import numpy as np
 
-from follower.cli import main
+from diagrams.cli import main
 
 
 def test_aruco_json_on_real_photo(real_data, tmp_path, capsys):

@@ -18,7 +18,7 @@ from pydrake.geometry import Role
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.follow import simulate
+from diagrams.follow import run_scene
 from follower.conventions import wrap_angle
 from follower.evaluation.ground_truth import planar_pose
 from follower.scene import (
@@ -31,7 +31,7 @@ from follower.scene import (
     RobotSpec,
     Scene,
 )
-from follower.world.world import ROBOT, add_world, marker_pose_on_body
+from follower.world.world import add_world, marker_pose_on_body
 
 TIME_STEP_S = 0.01
 TABLE = ObstacleSpec(name="table", shape="box", size_m=[1.2, 0.8, 0.75], xy_m=[3.0, 0.0])
@@ -56,10 +56,6 @@ def build_world(scene, tmp_path):
     diagram = builder.Build()
     simulator = Simulator(diagram)
     plant_context = world.plant.GetMyContextFromRoot(simulator.get_mutable_context())
-    # A robot must be driven: stand still (see test_undriven_robot_does_not_crash_the_plant).
-    for handles in [world.robot] + ([world.leader] if world.leader else []):
-        world.plant.get_desired_state_input_port(handles.instance).FixValue(
-            plant_context, np.zeros(4))
     return world, simulator, plant_context
 
 
@@ -167,9 +163,11 @@ def test_marker_faces_backwards_or_forwards(placement, facing):
 def test_driving_straight_at_constant_wheel_speed_gives_v_equals_r_omega(tmp_path):
     world, simulator, plant_context = build_world(Scene(), tmp_path)
     plant = world.plant
+    r_k = world.geometry.wheel_radius_m
     omega = 12.0  # [rad/s] -> 1.2 m/s
-    plant.get_desired_state_input_port(world.robot.instance).FixValue(
-        plant_context, [0.0, 0.0, omega, omega])
+    command = world.robot.command
+    command.GetInputPort("velocity_command").FixValue(
+        command.GetMyContextFromRoot(simulator.get_context()), [omega * r_k, 0.0])
     chassis = plant.GetBodyByName("chassis", world.robot.instance)
     joints = [plant.GetJointByName(n, world.robot.instance)
               for n in ("left_wheel_joint", "right_wheel_joint")]
@@ -181,10 +179,10 @@ def test_driving_straight_at_constant_wheel_speed_gives_v_equals_r_omega(tmp_pat
     V = plant.EvalBodySpatialVelocityInWorld(plant_context, chassis)
     rates = np.array([j.get_angular_rate(plant_context) for j in joints])
     np.testing.assert_allclose(rates, omega, rtol=1e-6)  # the PD actuators hold the speed
-    rolled = ROBOT.wheel_radius_m * (np.array([j.get_angle(plant_context) for j in joints]) - q0)
+    rolled = r_k * (np.array([j.get_angle(plant_context) for j in joints]) - q0)
     travelled = X.translation() - x0
     # v = r omega within 0.1 % (measured 0.057 %: the effective rolling radius) ...
-    np.testing.assert_allclose(V.translational()[0], ROBOT.wheel_radius_m * omega, rtol=1e-3)
+    np.testing.assert_allclose(V.translational()[0], r_k * omega, rtol=1e-3)
     np.testing.assert_allclose(travelled[0], rolled, rtol=1e-3)
     assert travelled[0] < rolled[0]  # sinking shortens the radius; never the other way
     # ... straight ahead, level, no sideways drift.
@@ -199,7 +197,7 @@ def test_leader_robot_is_built_and_drives_its_script(tmp_path):
         leader=LeaderSpec(name="leader", start_xy_m=[1.2, 0.5], start_yaw_deg=30.0,
                           drive=[DriveSegment(duration_s=3.0, v_mps=0.7)],
                           marker=MarkerPlacement(height_m=1.0)))
-    result, follow = simulate(scene, duration_s=3.0, asset_dir=tmp_path)
+    result, follow = run_scene(scene, duration_s=3.0, asset_dir=tmp_path)
     world = follow.world
     plant, inspector = world.plant, world.scene_graph.model_inspector()
     assert world.leader is not None
@@ -226,7 +224,7 @@ def test_world_frame_is_the_robot_start_pose(tmp_path):
                                   drive=[DriveSegment(duration_s=2.0, v_mps=0.5)]),
                   passers_by=[PersonSpec(name="p", path=PathSpec(
                       waypoints_m=[[2.0, 3.0], [2.0, 4.0]], start_time_s=100.0))])
-    result, _ = simulate(scene, duration_s=2.0, asset_dir=tmp_path)
+    result, _ = run_scene(scene, duration_s=2.0, asset_dir=tmp_path)
     robot = result.recording["robot.pose_true"]
     np.testing.assert_allclose(robot.data[0], [0.0, 0.0, 0.0], atol=1e-9)
     assert robot.data[-1, 0] > 0.6
@@ -235,12 +233,9 @@ def test_world_frame_is_the_robot_start_pose(tmp_path):
     np.testing.assert_allclose(person.data[0], [2.0, 0.0, 0.0], atol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: a World whose robot desired_state input is left unconnected while a walker's "
-    "(PD-actuated) is connected aborts the process at the first step: DRAKE_DEMAND in "
-    "sap_contact_problem.h:245 get_constraint(); add_world should drive the robots (zero "
-    "speed by default) or document/guard it"))
 def test_undriven_robot_does_not_crash_the_plant():
+    """A World whose robots' velocity commands are left unconnected: they stand still (Drake
+    1.51 aborted the process when some PD actuators had a desired state and others not)."""
     code = textwrap.dedent("""
         import tempfile
         from pathlib import Path
@@ -251,9 +246,16 @@ def test_undriven_robot_does_not_crash_the_plant():
         scene = Scene(passers_by=[PersonSpec(name="p", path=PathSpec(
             waypoints_m=[[2.0, 0.0], [4.0, 0.0]]))])
         builder = DiagramBuilder()
-        add_world(builder, scene, Path(tempfile.mkdtemp()))
-        Simulator(builder.Build()).AdvanceTo(0.1)
+        world = add_world(builder, scene, Path(tempfile.mkdtemp()))
+        simulator = Simulator(builder.Build())
+        simulator.AdvanceTo(1.0)
+        plant = world.plant
+        context = plant.GetMyContextFromRoot(simulator.get_context())
+        chassis = plant.GetBodyByName("chassis", world.robot.instance)
+        print(*plant.EvalBodyPoseInWorld(context, chassis).translation()[:2])
     """)
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 0, done.stderr[-300:]
+    x, y = (float(v) for v in done.stdout.split()[-2:])
+    assert abs(x) < 1e-4 and abs(y) < 1e-4  # it stood still
