@@ -6,9 +6,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+import yaml
 
 from follower.errors import UserError
-from follower.scene import Scene, load_scene, load_scene_text, scene_to_yaml
+from follower.scene import DERIVED_FIELDS, Scene, load_scene, load_scene_text, scene_to_yaml
 
 SCENES = sorted((Path(__file__).resolve().parent.parent / "scenes").glob("*.yaml"))
 
@@ -197,3 +198,46 @@ def test_path_with_repeated_point_is_a_one_point_path():
     with pytest.raises(UserError, match="passers_by.0..path.waypoints_m"):
         load_scene_text("passers_by:\n  - name: p\n    path: {waypoints_m: [[0, 0], [0, 0]]}\n",
                         filename="s.yaml")
+
+
+@pytest.mark.parametrize("dotted", sorted(DERIVED_FIELDS))
+def test_a_derived_field_set_in_a_scene_is_rejected_with_its_source(dotted, tmp_path):
+    *parents, leaf = dotted.split(".")
+    text, indent = "", ""
+    for key in parents:
+        text += f"{indent}{key}:\n"
+        indent += "  "
+    value = "[0.1, 0.0]" if leaf in ("camera_offset_m", "target_ids") else (
+        "{aruco_id: 3}" if leaf == "marker" else "{}" if leaf == "camera" else
+        "DICT_5X5_50" if leaf == "dictionary" else "0.5")
+    text += f"{indent}{leaf}: {value}\n"
+    path = tmp_path / "derived.yaml"
+    path.write_text(text)
+    with pytest.raises(UserError) as error:
+        load_scene(path)
+    message = str(error.value)
+    assert message.startswith(f"{path}:{len(parents) + 1}: {dotted}: is not set in a scene")
+    assert DERIVED_FIELDS[dotted] in message and "\n" not in message
+
+
+def test_a_written_scene_holds_no_derived_field_and_loads_again():
+    scene = load_scene(next(p for p in SCENES if p.stem == "thesis_park"))
+    text = scene_to_yaml(scene)
+    assert scene_to_yaml(load_scene_text(text, filename="written.yaml")) == text
+    for dotted in DERIVED_FIELDS:
+        node = yaml.safe_load(text)
+        for key in dotted.split("."):
+            node = node.get(key) if isinstance(node, dict) else None
+        assert node is None, dotted
+
+
+def test_odometry_and_drive_calibration_blocks_load_and_are_checked():
+    scene = load_scene_text("follow:\n  odometry: {integration: euler, wheel_radius_scale: 1.01}\n"
+                            "  drive: {half_track_scale: 0.98}\n")
+    assert scene.follow.odometry.integration == "euler"
+    assert scene.follow.odometry.wheel_radius_scale == 1.01
+    assert scene.follow.drive.half_track_scale == 0.98
+    with pytest.raises(UserError, match=r"follow.odometry: integration must be one of"):
+        load_scene_text("follow:\n  odometry: {integration: rk4}\n", filename="x.yaml")
+    with pytest.raises(UserError, match=r"follow.drive: wheel_radius_scale must be in"):
+        load_scene_text("follow:\n  drive: {wheel_radius_scale: 0.0}\n", filename="x.yaml")
