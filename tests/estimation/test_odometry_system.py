@@ -90,11 +90,11 @@ def test_bad_parameters_raise_at_construction():
 # Odometry vs ground truth in the simulated plant (scripted drives).
 
 
-def run_drive(tmp_path, segments, duration_s, start="[0.0, 0.0]", yaw_deg=0.0):
+def run_drive(tmp_path, segments, duration_s, start="[0.0, 0.0]", yaw_deg=0.0, extra=""):
     lines = [f"    - {{duration_s: {d}, v_mps: {v}, omega_radps: {w}}}" for d, v, w in segments]
     scene = load_scene_text(
         f"robot:\n  start_xy_m: {start}\n  start_yaw_deg: {yaw_deg}\n  drive:\n"
-        + "\n".join(lines) + "\n", filename="drive.yaml")
+        + "\n".join(lines) + "\n" + extra, filename="drive.yaml")
     result, _ = run_scene(scene, duration_s=duration_s, asset_dir=tmp_path)
     odometry = result.recording["robot.pose_odometry"]
     truth = result.recording["robot.pose_true"]
@@ -138,3 +138,31 @@ def test_arc_drive_from_a_rotated_start(tmp_path):
     # Bounds: 1 % of the distance (measured 0.29 %), 0.5 % of the angle (measured 0.07 %).
     assert position_error[-1] <= 0.01 * travelled
     assert heading_error[-1] <= 0.005 * turned
+
+
+def test_a_miscalibrated_odometry_drifts_as_its_scale_says(tmp_path):
+    """follow.odometry.wheel_radius_scale: 1.01 reads every distance 1 % long; a half track
+    believed 2 % short turns every heading change 2 % large (dh ~ 1 / r_r)."""
+    _, _, _, travelled, _ = run_drive(tmp_path / "ok", [(4.0, 1.0, 0.0)], 4.0)
+    result, *_ = run_drive(tmp_path / "long", [(4.0, 1.0, 0.0)], 4.0,
+                           extra="follow:\n  odometry: {wheel_radius_scale: 1.01}\n")
+    odometry = result.recording["robot.pose_odometry"]
+    truth = result.recording["robot.pose_true"]
+    assert odometry["x_m"][-1] / truth["x_m"][-1] == pytest.approx(1.01 * 1.00057, rel=2e-4)
+    result, *_ = run_drive(tmp_path / "turn", [(4.0, 0.0, 1.5)], 4.0,
+                           extra="follow:\n  odometry: {half_track_scale: 0.98}\n")
+    odometry = result.recording["robot.pose_odometry"]
+    truth = result.recording["robot.pose_true"]
+    ratio = np.unwrap(odometry["heading_rad"])[-1] / np.unwrap(truth["heading_rad"])[-1]
+    assert ratio == pytest.approx(1.0 / 0.98 * 1.00059, rel=5e-4)
+
+
+def test_a_miscalibrated_drive_drives_off_its_command(tmp_path):
+    """follow.drive.wheel_radius_scale: 1.05: the drive believes the wheels 5 % larger, so
+    it spins them 5 % slower than (v, omega) needs; the odometry (calibrated) sees it."""
+    result, *_ = run_drive(tmp_path, [(4.0, 1.0, 0.0)], 4.0,
+                           extra="follow:\n  drive: {wheel_radius_scale: 1.05}\n")
+    truth = result.recording["robot.pose_true"]
+    late = truth.t >= 2.0  # past the ramp
+    v_true = np.polyfit(truth.t[late], truth["x_m"][late], 1)[0]
+    assert v_true == pytest.approx(1.0 / 1.05 * 0.99943, rel=1e-3)
