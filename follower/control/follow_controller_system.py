@@ -4,7 +4,17 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from follower.control.follow_controller import FollowMemory, FollowParams, follow_step
+from follower.conventions import (
+    DISTANCE_BEARING_SIZE,
+    POSE_SIZE,
+    SCALAR_SIZE,
+    TARGET_ESTIMATE_SIZE,
+    TRACK_STATUS_SIZE,
+    VELOCITY_COMMAND_SIZE,
+)
 from follower.estimation.target_geometry import target_distance_bearing
+
+_MEMORY_SIZE = 7  # [I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]
 
 
 class FollowController(LeafSystem):
@@ -24,54 +34,69 @@ class FollowController(LeafSystem):
         output_ports:
         - velocity_command
 
-    ``target_range_bearing`` is the tracker's ``[d_m, phi_rad]`` (bearing positive left),
-    ``track_status`` its status (0 waiting, 1 tracking, 2 coasting, 3 lost); the last three
-    come from the VFH+ planner; ``target_estimate`` ``[x, y, vx, vy]`` and ``pose_estimate``
-    ``[x, y, h]`` (both in W) give the target's forward speed for the feed-forward and, with
-    ``params.fresh_geometry`` (the default), d and phi themselves: eqs. 3.18-3.21 on the
-    estimate extrapolated by ``lead_time_s`` and the current pose, fresher than the
-    tracker's ``target_range_bearing`` (used as it is otherwise).
-    ``velocity_command`` is ``[v_mps, omega_radps]`` (state: no
-    direct feedthrough).
+    Ports (layouts of :mod:`follower.conventions`):
+
+    * ``target_range_bearing``: the tracker's ``[distance_m, bearing_rad]``, forward
+      distance ``d`` [m] and bearing ``phi`` [rad] (positive left) of eqs. 3.20-3.21.
+    * ``track_status``: ``[status]``, a :class:`~follower.conventions.TrackStatus`.
+    * ``steering_direction``: ``[theta_rad]`` in B from the VFH+ planner, positive left.
+    * ``free_way``: ``[1.0]`` if the straight way to the target is free, else ``[0.0]``.
+    * ``speed_factor``: ``[s]`` in [0, 1] [1] from the planner.
+    * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in W.
+    * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W.
+    * ``velocity_command``: ``[v_mps, omega_radps]`` of B.
 
     Args:
-        params: references, PID gains, search rate, period (:class:`FollowParams`).
+        params: references, PID gains, search rate, period
+            (:class:`~follower.control.follow_controller.FollowParams`; defaults if None).
 
-    Update every ``period_s``: :func:`follower.control.follow_controller.follow_step`;
-    state ``[v, omega, I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]``.
+    Update every ``period_s`` from ``offset_s``:
+    :func:`follower.control.follow_controller.follow_step` on the inputs. The target's
+    forward speed for the feed-forward is ``v_t . (cos h, sin h)`` from ``target_estimate``
+    and ``pose_estimate``; with ``params.fresh_geometry`` (the default) d and phi are
+    recomputed by eqs. 3.18-3.21 from the estimate extrapolated by ``lead_time_s`` and the
+    current pose, fresher than the tracker's ``target_range_bearing`` (used as it is
+    otherwise). A non-finite ``track_status`` counts as not tracking. State
+    ``[v, omega]`` (the output: no direct feedthrough) and
+    ``[I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]`` (the PID memory).
     """
 
     def __init__(self, params: FollowParams | None = None):
         super().__init__()
-        self._params = params or FollowParams()
+        self._params = params if params is not None else FollowParams()
         self._params.validate()
-        self._range_bearing = self.DeclareVectorInputPort("target_range_bearing", 2)
-        self._status = self.DeclareVectorInputPort("track_status", 1)
-        self._steering = self.DeclareVectorInputPort("steering_direction", 1)
-        self._free_way = self.DeclareVectorInputPort("free_way", 1)
-        self._speed_factor = self.DeclareVectorInputPort("speed_factor", 1)
-        self._target = self.DeclareVectorInputPort("target_estimate", 4)
-        self._pose = self.DeclareVectorInputPort("pose_estimate", 3)
-        self._command = self.DeclareDiscreteState(2)
-        self._memory = self.DeclareDiscreteState(7)
+        self._target_range_bearing_input = self.DeclareVectorInputPort(
+            "target_range_bearing", DISTANCE_BEARING_SIZE)
+        self._track_status_input = self.DeclareVectorInputPort("track_status",
+                                                               TRACK_STATUS_SIZE)
+        self._steering_direction_input = self.DeclareVectorInputPort("steering_direction",
+                                                                     SCALAR_SIZE)
+        self._free_way_input = self.DeclareVectorInputPort("free_way", SCALAR_SIZE)
+        self._speed_factor_input = self.DeclareVectorInputPort("speed_factor", SCALAR_SIZE)
+        self._target_estimate_input = self.DeclareVectorInputPort("target_estimate",
+                                                                  TARGET_ESTIMATE_SIZE)
+        self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate", POSE_SIZE)
+        self._command_index = self.DeclareDiscreteState(VELOCITY_COMMAND_SIZE)
+        self._memory_index = self.DeclareDiscreteState(_MEMORY_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._params.period_s, offset_sec=self._params.offset_s,
             update=self._update)
-        self.DeclareStateOutputPort("velocity_command", self._command)
+        self._velocity_command_output = self.DeclareStateOutputPort("velocity_command",
+                                                                    self._command_index)
 
     @property
     def params(self) -> FollowParams:
         return self._params
 
     def _update(self, context, discrete_state):
-        d, phi = self._range_bearing.Eval(context)
-        m = context.get_discrete_state(self._memory).get_value()
+        d, phi = self._target_range_bearing_input.Eval(context)
+        m = context.get_discrete_state(self._memory_index).get_value()
         memory = FollowMemory(distance_integral=m[0], distance_E=m[1], bearing_integral=m[2],
                               bearing_E=m[3], last_bearing_rad=m[4], active=bool(m[5]),
                               search_turning=bool(m[6]))
         p = self._params
-        target = self._target.Eval(context)
-        pose = self._pose.Eval(context)
+        target = self._target_estimate_input.Eval(context)
+        pose = self._pose_estimate_input.Eval(context)
         heading = pose[2]
         forward = float(target[2] * np.cos(heading) + target[3] * np.sin(heading))
         target_xy = target[:2] + (target[2:] * p.lead_time_s if p.fresh_geometry else 0.0)
@@ -81,13 +106,13 @@ class FollowController(LeafSystem):
         v, omega, memory = follow_step(
             target_forward_speed_mps=forward, range_m=range_m, distance_m=float(d),
             bearing_rad=float(phi),
-            status=_status_value(self._status.Eval(context)[0]),
-            steering_rad=float(self._steering.Eval(context)[0]),
-            free_way=bool(self._free_way.Eval(context)[0] > 0.5),
-            speed_factor=float(self._speed_factor.Eval(context)[0]),
+            status=_status_value(self._track_status_input.Eval(context)[0]),
+            steering_rad=float(self._steering_direction_input.Eval(context)[0]),
+            free_way=bool(self._free_way_input.Eval(context)[0] > 0.5),
+            speed_factor=float(self._speed_factor_input.Eval(context)[0]),
             memory=memory, params=self._params)
-        discrete_state.get_mutable_vector(self._command).set_value([v, omega])
-        discrete_state.get_mutable_vector(self._memory).set_value(np.array([
+        discrete_state.get_mutable_vector(self._command_index).set_value([v, omega])
+        discrete_state.get_mutable_vector(self._memory_index).set_value(np.array([
             memory.distance_integral, memory.distance_E, memory.bearing_integral,
             memory.bearing_E, memory.last_bearing_rad, float(memory.active),
             float(memory.search_turning)]))

@@ -75,51 +75,60 @@ class TrackerParams:
     error ``sigma_px`` on the side ``x`` gives ``sigma_d = d^2 sigma_px / (f X)``):
     ``sigma_range = range_sigma_m + range_sigma_coeff_per_m * range^2``. The default
     coefficient is ``0.5 px / (443 px * 0.10 m)`` for the standard 512 px, 60 deg camera.
+
+    Attributes:
+        period_s: update period [s] (the camera rate).
+        offset_s: time of the first update [s]: one plant step after the detector's, so the
+            tracker uses the frame of the same period rather than the one before (a period
+            of latency).
+        camera_offset_m: (x, y) of the camera's optical centre in B [m].
+        range_sigma_m: range noise floor [m] (1 sigma).
+        range_sigma_coeff_per_m: quadratic range-noise coefficient [1/m]: adds
+            ``coeff * range^2`` to the range sigma.
+        bearing_sigma_rad: bearing noise [rad] (1 sigma); becomes ``range * sigma`` across
+            the line of sight.
+        acceleration_sigma_mps2: target acceleration noise [m/s^2] (1 sigma, discrete
+            white-noise acceleration).
+        initial_velocity_sigma_mps: velocity uncertainty [m/s] (1 sigma) of a newly
+            (re-)initialised track.
+        gate_mahalanobis_sq: gate on the squared Mahalanobis distance of the innovation
+            (chi-square, 2 dof: 13.8 = 99.9 %, 9.21 = 99 %) [1].
+        gate_min_radius_m: a measurement this close [m] to the prediction is always
+            accepted (a manoeuvring target lags a constant-velocity model; the Mahalanobis
+            test alone would reject it when the measurement noise is small).
+        gate_max_track_sigma_m: for the gate only, the track's own position uncertainty
+            (``H P H^T``) is capped at this standard deviation [m]: a coasting track's gate
+            stops growing, so it cannot jump to another marker 1-2 m away; the covariance
+            itself still grows until the track is lost, and a lost track is re-acquired
+            anywhere.
+        lost_position_sigma_m: the track is lost when the largest position standard
+            deviation exceeds this [m].
+        max_coast_time_s: the track is lost after this long [s] without an accepted
+            measurement.
+        lost_extrapolation_s: when the track is lost, its estimate falls back to the last
+            accepted position moved this long [s] along the last velocity, and holds there
+            (a constant-velocity coast of ``max_coast_time_s`` lands metres off when the
+            target turned while unseen; where it was last seen is where a search finds it
+            again).
+        reference_distance_m: where the estimate sits (straight ahead of the robot) before
+            the first detection [m].
     """
 
     period_s: float = 0.1
-    """Update period [s] (the camera rate)."""
     offset_s: float = 0.0
-    """Time of the first update [s]: one plant step after the detector's, so the tracker
-    uses the frame of the same period rather than the one before (a period of latency)."""
     camera_offset_m: list[float] = field(default_factory=lambda: [0.12, 0.0])
-    """(x, y) of the camera's optical centre in B [m]."""
     range_sigma_m: float = 0.01
-    """Range noise floor [m] (1 sigma)."""
     range_sigma_coeff_per_m: float = 0.011
-    """Quadratic range-noise coefficient [1/m]: adds ``coeff * range^2`` to the range sigma."""
     bearing_sigma_rad: float = 0.005
-    """Bearing noise [rad] (1 sigma); becomes ``range * sigma`` across the line of sight."""
     acceleration_sigma_mps2: float = 0.7
-    """Target acceleration noise [m/s^2] (1 sigma, discrete white-noise acceleration)."""
     initial_velocity_sigma_mps: float = 1.0
-    """Velocity uncertainty [m/s] (1 sigma) of a newly (re-)initialised track."""
     gate_mahalanobis_sq: float = 13.8
-    """Gate on the squared Mahalanobis distance of the innovation (chi-square, 2 dof:
-    13.8 = 99.9 %, 9.21 = 99 %)."""
     gate_min_radius_m: float = 0.5
-    """A measurement this close [m] to the prediction is always accepted (a manoeuvring
-    target lags a constant-velocity model; the Mahalanobis test alone would reject it when
-    the measurement noise is small)."""
     gate_max_track_sigma_m: float = 0.3
-    """For the gate only, the track's own position uncertainty (``H P H^T``) is capped at this
-    standard deviation [m]: a coasting track's gate stops growing, so it cannot jump to
-    another marker 1-2 m away; the covariance itself still grows until the track is lost,
-    and a lost track is re-acquired anywhere."""
     lost_position_sigma_m: float = 1.0
-    """The track is lost when the largest position standard deviation exceeds this [m]."""
     max_coast_time_s: float = 3.0
-    """The track is lost after this long [s] without an accepted measurement."""
     lost_extrapolation_s: float = 0.5
-    """When the track is lost, its estimate falls back to the last accepted position moved
-    this long [s] along the last velocity, and holds there (a constant-velocity coast of
-    ``max_coast_time_s`` lands metres off when the target turned while unseen; where it was
-    last seen is where a search finds it again)."""
     reference_distance_m: float = 1.0
-    """Where the estimate sits (straight ahead of the robot) before the first detection [m]."""
-
-    def __post_init__(self):
-        self.validate()
 
     def validate(self) -> None:
         """Raises ValueError naming the first bad field."""

@@ -31,21 +31,19 @@ class TargetTracker(LeafSystem):
     * ``measurement``: ``[valid, range_m, bearing_rad, stamp_s]`` from the marker detector.
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of ``B`` in ``W`` (odometry).
     * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W``.
-    * ``target_covariance``: the 4x4 covariance of ``target_estimate``, row-major (16).
-    * ``track_status``: ``[TrackStatus]`` (0 waiting, 1 tracking, 2 coasting, 3 lost).
-    * ``target_range_bearing``: ``[d_m, phi_rad]`` for the controller (eqs. 3.20-3.21, bearing
-      positive to the left), computed at the last update with the pose at that time.
-
-    All outputs are discrete state (``DeclareStateOutputPort``): no direct feedthrough, so the
-    tracker is safe inside the control loop. Outputs at time ``t`` hold the result of the
-    last update at or before ``t``.
+    * ``target_covariance``: the 4x4 covariance of ``target_estimate``, row-major (16)
+      [m^2, m^2/s, m^2/s^2].
+    * ``track_status``: ``[status]``, a :class:`~follower.conventions.TrackStatus`
+      (0 waiting, 1 tracking, 2 coasting, 3 lost).
+    * ``target_range_bearing``: ``[distance_m, bearing_rad]`` for the controller: the
+      forward distance ``d = |r| cos(phi)`` [m] and the bearing ``phi`` [rad] of eqs.
+      3.20-3.21 (positive to the left), from the estimate and the pose at the last update.
 
     Args:
-        params: :class:`TrackerParams` (defaults if None).
+        params: :class:`~follower.estimation.target_tracker.TrackerParams` (defaults if None).
 
     Update law, every ``params.period_s`` seconds (from ``params.offset_s``), with ``m`` and
-    ``p`` the input
-    values at the update time ``t``::
+    ``p`` the input values at the update time ``t``::
 
         state[n+1] = TrackManager(params).step(state[n], time_s=t, pose=p, measurement=m)
 
@@ -54,6 +52,9 @@ class TargetTracker(LeafSystem):
     (``x = F x, P = F P F^T + Q``), updated (``H = [I 0]``) and predicted on to ``t``; see
     :mod:`follower.estimation.target_tracker` for the status rules. The initial state is
     WAITING with the estimate ``reference_distance_m`` straight ahead of the origin pose.
+    All outputs are discrete state (``DeclareStateOutputPort``): no direct feedthrough, so the
+    tracker is safe inside the control loop; outputs at time ``t`` hold the result of the
+    last update at or before ``t``.
     """
 
     def __init__(self, params: TrackerParams | None = None):
@@ -63,30 +64,29 @@ class TargetTracker(LeafSystem):
         self._manager = TrackManager(self._params)
         initial = self._manager.initial_state()
 
-        self._measurement_port = self.DeclareVectorInputPort(
-            "measurement", BasicVector(MEASUREMENT_SIZE)
-        )
-        self._pose_port = self.DeclareVectorInputPort("pose_estimate", BasicVector(POSE_SIZE))
+        self._measurement_input = self.DeclareVectorInputPort(
+            "measurement", BasicVector(MEASUREMENT_SIZE))
+        self._pose_estimate_input = self.DeclareVectorInputPort(
+            "pose_estimate", BasicVector(POSE_SIZE))
 
         self._mean_index = self.DeclareDiscreteState(initial.mean)
         self._covariance_index = self.DeclareDiscreteState(initial.covariance.ravel())
         self._status_index = self.DeclareDiscreteState(np.array([float(initial.status)]))
-        self._range_bearing_index = self.DeclareDiscreteState(initial.range_bearing)
+        self._distance_bearing_index = self.DeclareDiscreteState(initial.range_bearing)
         self._bookkeeping_index = self.DeclareDiscreteState(initial.bookkeeping())
 
-        self._estimate_port = self.DeclareStateOutputPort("target_estimate", self._mean_index)
-        self._covariance_port = self.DeclareStateOutputPort(
-            "target_covariance", self._covariance_index
-        )
-        self._status_port = self.DeclareStateOutputPort("track_status", self._status_index)
-        self._range_bearing_port = self.DeclareStateOutputPort(
-            "target_range_bearing", self._range_bearing_index
-        )
+        self._target_estimate_output = self.DeclareStateOutputPort(
+            "target_estimate", self._mean_index)
+        self._target_covariance_output = self.DeclareStateOutputPort(
+            "target_covariance", self._covariance_index)
+        self._track_status_output = self.DeclareStateOutputPort(
+            "track_status", self._status_index)
+        self._target_range_bearing_output = self.DeclareStateOutputPort(
+            "target_range_bearing", self._distance_bearing_index)
 
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._params.period_s, offset_sec=self._params.offset_s,
-            update=self._update
-        )
+            update=self._update)
 
     @property
     def params(self) -> TrackerParams:
@@ -98,7 +98,7 @@ class TargetTracker(LeafSystem):
             context.get_discrete_state(self._mean_index).value(),
             context.get_discrete_state(self._covariance_index).value(),
             context.get_discrete_state(self._status_index).value(),
-            context.get_discrete_state(self._range_bearing_index).value(),
+            context.get_discrete_state(self._distance_bearing_index).value(),
             context.get_discrete_state(self._bookkeeping_index).value(),
         )
 
@@ -107,8 +107,8 @@ class TargetTracker(LeafSystem):
         new_state, _ = self._manager.step(
             state,
             time_s=context.get_time(),
-            pose=self._pose_port.Eval(context),
-            measurement=self._measurement_port.Eval(context),
+            pose=self._pose_estimate_input.Eval(context),
+            measurement=self._measurement_input.Eval(context),
         )
         discrete_state.get_mutable_vector(self._mean_index).SetFromVector(new_state.mean)
         discrete_state.get_mutable_vector(self._covariance_index).SetFromVector(
@@ -117,7 +117,7 @@ class TargetTracker(LeafSystem):
         discrete_state.get_mutable_vector(self._status_index).SetFromVector(
             [float(new_state.status)]
         )
-        discrete_state.get_mutable_vector(self._range_bearing_index).SetFromVector(
+        discrete_state.get_mutable_vector(self._distance_bearing_index).SetFromVector(
             new_state.range_bearing
         )
         discrete_state.get_mutable_vector(self._bookkeeping_index).SetFromVector(

@@ -58,7 +58,8 @@ class CorrelationParams:
             score of the ``fit_candidates`` best small candidates (the next rotation only
             if the previous one fails), and accepted if the fit's Pearson correlation is
             >= ``fit_threshold``; corners move at most ``fit_max_move_px`` (their contour
-            corners are not refined first).
+            corners are not refined first). Small candidates whose best warp score is below
+            ``fit_min_score`` are not fitted.
         refine_margin: larger candidates' corners are refined (and the candidate
             rescored) only if their contour corners score at least ``threshold -
             refine_margin``; the others are dropped unrefined.

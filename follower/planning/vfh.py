@@ -60,7 +60,7 @@ _ANGLE_TOLERANCE = 1e-9  # [rad] a sector centre exactly on beta +- gamma counts
 class VfhParams:
     """Parameters of the VFH+ planner (see the module docstring for the symbols).
 
-    Args:
+    Attributes:
         map_radius_m: r_map, radius of the active window around the robot [m].
         cell_size_m: side of a grid cell [m].
         sector_deg: alpha, sector width [deg]; 360 / alpha must be an integer.
@@ -93,9 +93,6 @@ class VfhParams:
     mu3: float = 2.0
     target_exclusion_radius_m: float = 0.5
     min_speed_factor: float = 0.3
-
-    def __post_init__(self):
-        self.validate()
 
     def validate(self) -> None:
         """Raises ValueError naming the first field that is out of range."""

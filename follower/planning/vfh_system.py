@@ -8,7 +8,13 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from follower.conventions import POSE_SIZE, TARGET_ESTIMATE_SIZE, rotation_2d, wrap_angle
+from follower.conventions import (
+    POSE_SIZE,
+    SCALAR_SIZE,
+    TARGET_ESTIMATE_SIZE,
+    rotation_2d,
+    wrap_angle,
+)
 from follower.planning.vfh import VfhParams, VfhResult, scan_to_points, vfh_step
 from follower.sensors.lidar import LidarParams, beam_angles
 
@@ -38,20 +44,29 @@ class VfhPlanner(LeafSystem):
         - primary_histogram
         - binary_histogram
 
+    Ports (layouts of :mod:`follower.conventions`):
+
+    * ``scan``: ``lidar_params.num_beams`` ranges [m] at the beam angles of ``lidar_params``
+      (:func:`~follower.sensors.lidar.beam_angles`).
+    * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in W.
+    * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W.
+    * ``steering_direction``: ``[theta_rad]``, the chosen direction in B, positive left.
+    * ``free_way``: ``[1.0]`` if nothing is within ``robot_radius + safety`` of the straight
+      way to the target, else ``[0.0]``.
+    * ``speed_factor``: ``[s]`` in [0, 1] [1].
+    * ``primary_histogram``: the polar obstacle densities H_k, one per sector (``n =
+      params.num_sectors``, sector 0 centred forward, counter-clockwise) [1].
+    * ``binary_histogram``: the binary histogram (1.0 blocked, 0.0 free), ``n`` sectors.
+
     Args:
-        params: :class:`~follower.planning.vfh.VfhParams`.
+        params: :class:`~follower.planning.vfh.VfhParams` (defaults if None).
         lidar_params: the lidar's :class:`~follower.sensors.lidar.LidarParams` (beam
-            angles, max range, rate).
+            angles, max range, rate; defaults if None).
         X_BL: the lidar mount pose in the robot frame B (RigidTransform or 4x4); only its
             planar part (x, y, yaw) is used. None = at the robot origin.
-        offset_sec: offset of the periodic update [s]; a little after the lidar's scan (which
-            has offset 0) so the planner uses the fresh scan, not the one a period old.
-
-    Ports: ``scan`` (N ranges [m], beam angles of ``lidar_params``), ``target_estimate``
-    ``[x, y, vx, vy]`` in W, ``pose_estimate`` ``[x, y, heading]`` in W. Outputs, all state
-    (no direct feedthrough): ``steering_direction`` [rad] in B, positive left;
-    ``free_way`` 1.0 if nothing is within ``robot_radius + safety`` of the straight way to
-    the target, else 0.0; ``speed_factor`` in [0, 1]; the two histograms (n sectors).
+        offset_sec: offset of the periodic update [s], in ``[0, 1 / lidar rate)``; a little
+            after the lidar's scan (which has offset 0) so the planner uses the fresh scan,
+            not the one a period old.
 
     Update, every lidar period at ``offset_sec``: the target in B is
     ``t_B = R(-h) (t_W - p_W)``; the returns ``p_B`` come from the scan and the mount pose;
@@ -61,7 +76,8 @@ class VfhPlanner(LeafSystem):
     robot takes: the target bearing when ``free_way`` is 1 (a controller then follows the
     raw bearing), ``steering_direction`` otherwise. When every sector is blocked the direction
     holds and the speed factor is 0. Before the first update: direction 0, free way 1,
-    speed factor 1, histograms 0. Non-finite inputs skip the update (the state holds).
+    speed factor 1, histograms 0. Non-finite inputs skip the update (the state holds). All
+    outputs are state (no direct feedthrough).
     """
 
     def __init__(self, params: VfhParams | None = None,
@@ -80,13 +96,12 @@ class VfhPlanner(LeafSystem):
         self._mount = planar_mount(X_BL)
         n = self._params.num_sectors
 
-        self.scan_input_port = self.DeclareVectorInputPort(
-            "scan", self._lidar_params.num_beams)
-        self.target_estimate_input_port = self.DeclareVectorInputPort(
-            "target_estimate", TARGET_ESTIMATE_SIZE)
-        self.pose_estimate_input_port = self.DeclareVectorInputPort("pose_estimate", POSE_SIZE)
+        self._scan_input = self.DeclareVectorInputPort("scan", self._lidar_params.num_beams)
+        self._target_estimate_input = self.DeclareVectorInputPort("target_estimate",
+                                                                  TARGET_ESTIMATE_SIZE)
+        self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate", POSE_SIZE)
 
-        self._steering_index = self.DeclareDiscreteState(1)
+        self._steering_index = self.DeclareDiscreteState(SCALAR_SIZE)
         self._free_way_index = self.DeclareDiscreteState([1.0])
         self._speed_index = self.DeclareDiscreteState([1.0])
         self._primary_index = self.DeclareDiscreteState(n)
@@ -94,15 +109,14 @@ class VfhPlanner(LeafSystem):
         # [has_previous (0/1), previous direction in W [rad]]
         self._previous_index = self.DeclareDiscreteState(2)
 
-        self.steering_direction_output_port = self.DeclareStateOutputPort(
+        self._steering_direction_output = self.DeclareStateOutputPort(
             "steering_direction", self._steering_index)
-        self.free_way_output_port = self.DeclareStateOutputPort("free_way",
-                                                                self._free_way_index)
-        self.speed_factor_output_port = self.DeclareStateOutputPort("speed_factor",
-                                                                    self._speed_index)
-        self.primary_histogram_output_port = self.DeclareStateOutputPort(
+        self._free_way_output = self.DeclareStateOutputPort("free_way", self._free_way_index)
+        self._speed_factor_output = self.DeclareStateOutputPort("speed_factor",
+                                                                self._speed_index)
+        self._primary_histogram_output = self.DeclareStateOutputPort(
             "primary_histogram", self._primary_index)
-        self.binary_histogram_output_port = self.DeclareStateOutputPort(
+        self._binary_histogram_output = self.DeclareStateOutputPort(
             "binary_histogram", self._binary_index)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=offset_sec,
                                                 update=self._update)
@@ -113,9 +127,9 @@ class VfhPlanner(LeafSystem):
 
     def compute(self, context) -> VfhResult | None:
         """The VFH+ step the next update would make (None if an input is not finite)."""
-        ranges = self.scan_input_port.Eval(context)
-        target_W = self.target_estimate_input_port.Eval(context)
-        pose_W = self.pose_estimate_input_port.Eval(context)
+        ranges = self._scan_input.Eval(context)
+        target_W = self._target_estimate_input.Eval(context)
+        pose_W = self._pose_estimate_input.Eval(context)
         if not (np.all(np.isfinite(target_W[:2])) and np.all(np.isfinite(pose_W))):
             return None
         heading = float(pose_W[2])
@@ -132,7 +146,7 @@ class VfhPlanner(LeafSystem):
         result = self.compute(context)
         if result is None:
             return
-        heading = float(self.pose_estimate_input_port.Eval(context)[2])
+        heading = float(self._pose_estimate_input.Eval(context)[2])
         discrete_state.set_value(self._steering_index, [result.direction_rad])
         discrete_state.set_value(self._free_way_index, [1.0 if result.free_way else 0.0])
         discrete_state.set_value(self._speed_index, [result.speed_factor])

@@ -56,7 +56,7 @@ class LidarParams:
 
     The mount height is that of the mount frame (``X_BL`` given to the system).
 
-    Args:
+    Attributes:
         num_beams: beams per scan [1].
         fov_deg: field of view [deg], in (0, 360]; 360 is a full circle (see
             :func:`beam_angles` for the beam layout).
@@ -80,9 +80,6 @@ class LidarParams:
     range_noise_std_m: float = 0.01
     seed: int = 0
     level_scan: bool = True
-
-    def __post_init__(self):
-        self.validate()
 
     def validate(self) -> None:
         """Raises ValueError naming the first field that is out of range."""
@@ -129,7 +126,7 @@ def beam_directions(angles: np.ndarray) -> np.ndarray:
 class Primitive:
     """One solid the lidar can see: a shape kind, its dimensions and a name (for reports).
 
-    Args:
+    Attributes:
         kind: one of :data:`SHAPE_DIMENSIONS` (``box``, ``cylinder``, ``sphere``,
             ``capsule``, ``ellipsoid``).
         dimensions: the shape's dimensions [m] in the order of the module docstring.

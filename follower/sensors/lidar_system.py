@@ -69,6 +69,15 @@ class Lidar2d(LeafSystem):
         - scan
         - hit_geometry
 
+    Ports:
+
+    * ``query_object``: the ``QueryObject`` of ``scene_graph`` (poses of the geometries).
+    * ``scan``: ``params.num_beams`` ranges [m], one per beam angle of
+      :func:`~follower.sensors.lidar.beam_angles` (mount frame L, counter-clockwise from
+      +x_L); ``max_range_m`` for a beam without a return.
+    * ``hit_geometry``: ``params.num_beams`` values, the hit GeometryId's value
+      (``GeometryId.get_value()``) as a float per beam, -1 for none.
+
     At construction, every geometry with the proximity role in ``scene_graph`` (boxes,
     cylinders, spheres, capsules, ellipsoids; meshes as their oriented bounding boxes;
     half-spaces ignored) becomes a :class:`~follower.sensors.lidar.Primitive`, except the
@@ -83,7 +92,7 @@ class Lidar2d(LeafSystem):
         X_BL: pose of the mount frame L in ``body``'s frame (RigidTransform or 4x4); the
             scan lies in L's x-y plane (levelled to the horizontal through L's origin with
             ``params.level_scan``), angle 0 along +x_L, positive to the left.
-        params: :class:`~follower.sensors.lidar.LidarParams`.
+        params: :class:`~follower.sensors.lidar.LidarParams` (defaults if None).
         excluded_bodies: bodies whose collision geometries are not seen; None (the default)
             excludes every body of ``body``'s model instance (the robot itself), or nothing
             when ``body`` is the world body (a fixed lidar).
@@ -94,9 +103,8 @@ class Lidar2d(LeafSystem):
     (``k = 0, 1, ...``) is ``ranges = clip(r_k + n_k, 0, max_range)`` on beams with a
     return, where ``r_k`` is the exact first-hit distance and ``n_k ~ N(0, std^2)`` is drawn
     from ``numpy.random.default_rng([seed, k])``; beams without a return read ``max_range``.
-    ``hit_geometry`` holds the hit GeometryId's value (``GeometryId.get_value()``) as a
-    float, -1 for none. Before the first scan, ranges are ``max_range`` and hits -1. The
-    outputs are the state (no direct feedthrough).
+    Before the first scan, ranges are ``max_range`` and hits -1. The outputs are the state
+    (no direct feedthrough).
     """
 
     def __init__(self, plant, scene_graph, body, X_BL, params: LidarParams | None = None,
@@ -150,14 +158,14 @@ class Lidar2d(LeafSystem):
         self._dynamic = [(i, ids[i], X_GP[i]) for i, p in enumerate(static_pose) if p is None]
 
         n = self._params.num_beams
-        self.query_object_input_port = self.DeclareAbstractInputPort(
+        self._query_object_input = self.DeclareAbstractInputPort(
             "query_object", scene_graph.get_query_output_port().Allocate())
         self._ranges_index = self.DeclareDiscreteState(np.full(n, self._params.max_range_m))
         self._hits_index = self.DeclareDiscreteState(np.full(n, -1.0))
         self._count_index = self.DeclareDiscreteState(1)
-        self.scan_output_port = self.DeclareStateOutputPort("scan", self._ranges_index)
-        self.hit_geometry_output_port = self.DeclareStateOutputPort(
-            "hit_geometry", self._hits_index)
+        self._scan_output = self.DeclareStateOutputPort("scan", self._ranges_index)
+        self._hit_geometry_output = self.DeclareStateOutputPort("hit_geometry",
+                                                                self._hits_index)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=1.0 / self._params.rate_hz, offset_sec=0.0, update=self._update)
 
@@ -187,7 +195,7 @@ class Lidar2d(LeafSystem):
         return ranges, self._id_values[hit]
 
     def _update(self, context, discrete_state):
-        query_object = self.query_object_input_port.Eval(context)
+        query_object = self._query_object_input.Eval(context)
         ranges, hit_values = self.compute_scan(query_object)
         count = int(context.get_discrete_state(self._count_index).GetAtIndex(0))
         p = self._params

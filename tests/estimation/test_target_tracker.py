@@ -67,9 +67,9 @@ def run(manager, n_steps, measure, pose_of=follower_pose, state=None):
 )
 def test_bad_parameter_raises_value_error_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
-        TrackerParams(**{field: value})
+        TrackerParams(**{field: value}).validate()
     params = TrackerParams()
-    setattr(params, field, value)  # as yaml_load_typed would, bypassing __post_init__
+    setattr(params, field, value)  # as yaml_load_typed would
     with pytest.raises(ValueError, match=field):
         TrackManager(params)
 

@@ -173,7 +173,7 @@ def test_cost_weights():
                         params=PARAMS)
     np.testing.assert_allclose(g, [5 * 1 + 2 * 2 + 2 * 7, 5 * 7 + 2 * 4 + 2 * 1])
     with pytest.raises(ValueError, match="mu1"):
-        VfhParams(mu1=4.0, mu2=2.0, mu3=2.0)
+        VfhParams(mu1=4.0, mu2=2.0, mu3=2.0).validate()
 
 
 def test_free_space_goes_straight_to_the_target():
@@ -291,7 +291,7 @@ def test_never_chooses_a_blocked_sector_in_random_scenes():
                                          ("safety_distance_m", -0.1)])
 def test_bad_params_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
-        VfhParams(**{field: value})
+        VfhParams(**{field: value}).validate()
 
 
 def test_yaml_loading():

@@ -273,7 +273,7 @@ def test_min_range_drops_close_returns():
                                          ("seed", -2)])
 def test_bad_params_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
-        LidarParams(**{field: value})
+        LidarParams(**{field: value}).validate()
 
 
 def test_bad_primitive_and_yaml_loading():
