@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import Simulator, SimulatorStatus
 
 from follower.evaluation.metrics import compute_metrics
 from follower.recording import Recording
@@ -117,7 +117,7 @@ class Progress:
 
 
 def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
-             progress: bool = False, chunk_s: float = 0.5,
+             progress: bool = False, chunk_s: float = 0.5, realtime_rate: float = 0.0,
              on_initialized: Callable[[], None] | None = None,
              on_interrupt: Callable[[RunResult], None] | None = None) -> RunResult:
     """Runs ``sim`` for ``duration_s``; Ctrl-C or an error keeps what ran so far.
@@ -128,16 +128,20 @@ def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
         record_html: record the visualizer's frames for a ``StaticHtml`` replay.
         progress: a progress bar on stderr (for runs longer than 3 s, on a terminal).
         chunk_s: simulated time between progress updates (and interrupt checks) [s].
+        realtime_rate: 0 = as fast as possible; 1 = real time (teleoperation).
         on_initialized: called after ``Simulator.Initialize`` (e.g. to frame the Meshcat
             view, which the visualizer resets when it initializes).
         on_interrupt: called with the partial result before a KeyboardInterrupt or an error
             is re-raised (e.g. to write what ran so far).
 
+    A system that returns ``EventStatus.ReachedTermination`` (e.g. a Quit key) ends the run
+    early; that run is complete (``completed`` True) at the time it ended.
+
     Returns:
         the result (``completed`` True).
     """
     simulator = Simulator(sim.diagram)
-    simulator.set_target_realtime_rate(0.0)
+    simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
     if sim.visualizer is not None and record_html:
         sim.visualizer.StartRecording(False)
@@ -152,8 +156,10 @@ def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
         t = 0.0
         while t < duration_s - 1e-9:
             t = min(duration_s, t + chunk_s)
-            simulator.AdvanceTo(t)
+            status = simulator.AdvanceTo(t)
             bar.update(context.get_time())
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                break
         completed = True
     except KeyboardInterrupt as interrupt:
         error = interrupt
