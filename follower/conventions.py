@@ -38,7 +38,7 @@ Signal layouts (vector ports; the ``*_SIZE`` constants below)
   :mod:`follower.perception.detection`), :data:`CORNERS_SIZE`.
 * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W``
   (:data:`TARGET_ESTIMATE_SIZE`); ``target_covariance`` its 4x4 covariance, row-major
-  [m^2, m^2/s, m^2/s^2] (:data:`TARGET_COVARIANCE_SIZE`).
+  (16 values) [m^2, m^2/s, m^2/s^2].
 * ``track_status``: ``[status]``, a :class:`TrackStatus` value as a float
   (:data:`TRACK_STATUS_SIZE`).
 * ``target_range_bearing`` (tracker -> controller): ``[distance_m, bearing_rad]``, the
@@ -66,7 +66,6 @@ MEAS_VALID, MEAS_RANGE, MEAS_BEARING, MEAS_STAMP = range(MEASUREMENT_SIZE)
 
 POSE_SIZE = 3
 TARGET_ESTIMATE_SIZE = 4
-TARGET_COVARIANCE_SIZE = TARGET_ESTIMATE_SIZE * TARGET_ESTIMATE_SIZE
 CORNERS_SIZE = 8
 TRACK_STATUS_SIZE = 1
 DISTANCE_BEARING_SIZE = 2

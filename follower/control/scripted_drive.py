@@ -24,8 +24,3 @@ def drive_knots(segments) -> tuple[np.ndarray, np.ndarray]:
     times.append(times[-1] + 1.0)
     return np.asarray(times), np.asarray(values, dtype=float).T
 
-
-def command_at(t_knots: np.ndarray, u_knots: np.ndarray, time_s: float) -> np.ndarray:
-    """The (v, omega) of the profile at ``time_s``."""
-    k = int(np.searchsorted(t_knots, time_s, side="right")) - 1
-    return u_knots[:, min(max(k, 0), u_knots.shape[1] - 1)]

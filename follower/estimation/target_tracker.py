@@ -190,12 +190,12 @@ class TrackState:
     last_seen_state: np.ndarray = field(default_factory=lambda: np.zeros(4))
     """The filtered [x, y, vx, vy] right after the last accepted measurement."""
 
-    #: Size of :meth:`bookkeeping` (filter, stamp, seen and pose times, pose x, y, h,
-    #: last seen state x, y, vx, vy).
-    BOOKKEEPING_SIZE = 11
-
     def bookkeeping(self) -> np.ndarray:
-        """Timers and the stored pose as one vector (for a Drake discrete-state group)."""
+        """Timers and the stored pose as one vector (for a Drake discrete-state group).
+
+        11 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
+        vx, vy.
+        """
         return np.array(
             [self.filter_time_s, self.last_stamp_s, self.last_seen_s, self.pose_time_s,
              *np.asarray(self.pose, dtype=float),

@@ -323,7 +323,6 @@ class ArucoMarkerDetector:
                     quad = refine_quad(gray, quad, self.params.small)
                 detections.append(Detection(corners=quad.astype(float),
                                             marker_id=int(marker_id), score=1.0))
-        candidates = len(detections) + (0 if rejected is None else len(rejected))
         if self.params.small_markers and self.params.corner_fit and not any(
                 self._is_target(d.marker_id) for d in detections):
             known = [d.centre() for d in detections]
@@ -341,13 +340,11 @@ class ArucoMarkerDetector:
                 centre = quad.mean(axis=0)
                 if any(np.linalg.norm(centre - c) < 3.0 for c in known):
                     continue
-                candidates += 1
                 found = self.decode_quad(gray, quad)
                 if found is not None:
                     detections.append(found)
                     known.append(found.centre())
-        return DetectionResult(detections=detections, time_s=time.perf_counter() - start,
-                               candidates=candidates)
+        return DetectionResult(detections=detections, time_s=time.perf_counter() - start)
 
     def detect_targets(self, image: np.ndarray) -> DetectionResult:
         """Like :meth:`detect`, keeping only ``target_ids``."""

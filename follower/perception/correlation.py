@@ -200,13 +200,6 @@ class CorrelationDetector:
                                              interpolation=cv2.INTER_LINEAR)
         return self._blurred[side]
 
-    def score_patch(self, patch: np.ndarray, template: np.ndarray | None = None):
-        """``(best_score, rotation k)``: Pearson of ``rot90(patch, k)`` with the template."""
-        template = self.template if template is None else template
-        scores = rotation_scores(patch, template, self._rows(template))
-        k = int(np.argmax(scores))
-        return float(scores[k]), k
-
     def fit_candidate(self, gray: np.ndarray, quad: np.ndarray, scores) -> Detection | None:
         """The template's appearance fitted to a small candidate (corners free), in the
         ``fit_rotations`` best rotations of the warp ``scores``; a Detection or None."""
@@ -263,5 +256,4 @@ class CorrelationDetector:
         detections.sort(key=lambda d: -d.score)
         if self.params.max_detections > 0:
             detections = detections[: self.params.max_detections]
-        return DetectionResult(detections=detections, time_s=time.perf_counter() - start,
-                               candidates=len(quads))
+        return DetectionResult(detections=detections, time_s=time.perf_counter() - start)

@@ -31,10 +31,6 @@ class Detection:
         """Intersection of the diagonals [px]: the projection of the square's centre."""
         return diagonal_intersection(self.corners)
 
-    def to_json(self) -> dict:
-        return {"id": int(self.marker_id), "score": float(self.score),
-                "corners": [[float(x), float(y)] for x, y in self.corners]}
-
 
 @dataclass
 class DetectionResult:
@@ -42,7 +38,6 @@ class DetectionResult:
 
     detections: list[Detection] = field(default_factory=list)
     time_s: float = 0.0
-    candidates: int = 0
 
 
 def diagonal_intersection(corners: np.ndarray) -> np.ndarray:

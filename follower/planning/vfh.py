@@ -351,10 +351,9 @@ def _target_valley_speed_factor(binary, target_sector: float, params: VfhParams)
     k_t = int(round(target_sector)) % n
     if binary[k_t]:
         return float(params.min_speed_factor)
-    for valley in find_valleys(binary):
-        if (k_t - valley.right) % n < valley.width:
-            return _valley_speed_factor(valley.width, params)
-    return 1.0  # not reached: a free sector lies in a valley
+    # A free sector always lies in exactly one valley.
+    valley = next(v for v in find_valleys(binary) if (k_t - v.right) % n < v.width)
+    return _valley_speed_factor(valley.width, params)
 
 
 def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,

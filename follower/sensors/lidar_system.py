@@ -12,7 +12,6 @@ from pydrake.geometry import (
     Cylinder,
     Ellipsoid,
     GeometryId,
-    HalfSpace,
     Mesh,
     Role,
     Sphere,
@@ -52,9 +51,7 @@ def shape_to_primitive(shape, name: str = "", obb=None):
     if isinstance(shape, Mesh | Convex) and obb is not None:
         return (Primitive("box", tuple(2.0 * np.asarray(obb.half_width())), name),
                 obb.pose().GetAsMatrix4())
-    if isinstance(shape, HalfSpace):
-        return None
-    return None
+    return None  # HalfSpace (the ground) and anything else
 
 
 class Lidar2d(LeafSystem):
