@@ -1,11 +1,12 @@
-"""Shared fixtures: one rendered bench (marker on a board, robot camera) per session."""
+"""Shared fixtures: one rendered bench (marker on a board, robot camera) per session, and the
+real photos in ``tests/data/real`` (see its README; a missing file fails the test)."""
 
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-REAL = ROOT.parent / "shared" / "testdata" / "real"
+REAL = ROOT / "tests" / "data" / "real"
 
 
 @pytest.fixture(scope="session")
@@ -16,7 +17,7 @@ def bench():
 
 
 @pytest.fixture(scope="session")
-def real_data():
-    if not REAL.is_dir():
-        pytest.skip(f"real test images not found at {REAL} (shared/ beside the repo)")
+def real_data() -> Path:
+    """The folder of real images made by others (``tests/data/real``)."""
+    assert REAL.is_dir(), f"real test images missing: {REAL}"
     return REAL

@@ -27,6 +27,7 @@ def test_finds_the_listed_ids_in_real_images(real_data, folder):
             continue
         dut = ArucoMarkerDetector(ArucoParams(dictionary=dictionary))
         image = cv2.imread(str(path))
+        assert image is not None, f"missing or unreadable: {path}"
         found = sorted(d.marker_id for d in dut.detect(image).detections)
         assert set(entry["ids"]) <= set(found), path.name
         checked += 1
@@ -38,7 +39,9 @@ def test_corners_match_opencv_on_a_real_sequence(real_data):
     data = json.loads((folder / "detections.json").read_text())
     dut = ArucoMarkerDetector(ArucoParams(dictionary="DICT_4X4_50", target_ids=[0]))
     for name, entry in data["images"].items():
-        result = dut.detect_targets(cv2.imread(str(folder / name)))
+        image = cv2.imread(str(folder / name))
+        assert image is not None, f"missing or unreadable: {folder / name}"
+        result = dut.detect_targets(image)
         assert [d.marker_id for d in result.detections] == [0], name
         np.testing.assert_allclose(result.detections[0].corners,
                                    np.asarray(entry["corners"][0]), atol=3.0)  # ref: unrefined

@@ -28,6 +28,7 @@ def test_pearson_matches_numpy_corrcoef():
 
 def test_score_equals_opencv_matchtemplate(real_data):
     image = cv2.imread(str(real_data / "aruco/opencv_contrib/singlemarkersoriginal.jpg"))
+    assert image is not None
     gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     dut = CorrelationDetector(marker_core_image(MarkerSpec(aruco_dictionary="DICT_6X6_250",
                                                            aruco_id=23)))
@@ -51,6 +52,7 @@ def test_finds_generated_marker_in_real_photo(real_data, marker_id):
         "singlemarkersoriginal.jpg"]
     truth = {i: np.asarray(c) for i, c in zip(entry["ids"], entry["corners"], strict=True)}
     image = cv2.imread(str(folder / "singlemarkersoriginal.jpg"))
+    assert image is not None
     template = marker_core_image(MarkerSpec(aruco_dictionary="DICT_6X6_250",
                                             aruco_id=marker_id))
     found = CorrelationDetector(template).detect(image).detections
