@@ -25,7 +25,8 @@ class DiffDriveCommand(LeafSystem):
 
     Ports (layouts of :mod:`follower.conventions`):
 
-    * ``velocity_command``: ``[v_mps, omega_radps]`` of B, as asked for.
+    * ``velocity_command``: ``[v_mps, omega_radps]`` of B, as asked for; left unconnected
+      it reads ``[0, 0]`` (the robot stands still).
     * ``desired_state``: ``[q_left_rad, q_right_rad, w_left_radps, w_right_radps]`` for the
       robot instance's ``desired_state`` input (the wheel actuators have p = 0, so only the
       speeds act; the angles are the integral of the speeds, kept consistent for users who
@@ -69,7 +70,10 @@ class DiffDriveCommand(LeafSystem):
     def _update(self, context, discrete_state):
         p = self._params
         x = context.get_discrete_state(self._state_index).get_value()
-        u = limit_command(self._velocity_command_input.Eval(context), x[:2], p)
+        command = (self._velocity_command_input.Eval(context)
+                   if self._velocity_command_input.HasValue(context)
+                   else np.zeros(VELOCITY_COMMAND_SIZE))
+        u = limit_command(command, x[:2], p)
         w = np.array(wheel_speeds(u[0], u[1], p.wheel_radius_m, p.half_track_m))
         discrete_state.get_mutable_vector(self._state_index).set_value(
             np.r_[u, x[2:] + w * p.period_s])

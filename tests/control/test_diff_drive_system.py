@@ -58,6 +58,15 @@ def test_non_finite_input_is_treated_as_stop(command):
     np.testing.assert_allclose(updated[:2], [expected_v, expected_w])
 
 
+def test_an_unconnected_command_brakes_to_a_stop():
+    dut = DiffDriveCommand()
+    context = dut.CreateDefaultContext()
+    context.SetDiscreteState(0, [0.005, -0.01, 1.0, 2.0])
+    updated = dut.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
+    np.testing.assert_allclose(updated[:2], [0.0, 0.0])  # within one rate-limited step
+    np.testing.assert_allclose(updated[2:], [1.0, 2.0])
+
+
 def test_bad_parameters_raise_at_construction():
     with pytest.raises(ValueError, match="max_accel_mps2"):
         DiffDriveCommand(DiffDriveParams(max_accel_mps2=-1.0))
