@@ -126,6 +126,8 @@ def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 
         out.visualizer = MeshcatVisualizer.AddToBuilder(
             builder, station_sys.GetOutputPort("query_object"), meshcat,
             MeshcatVisualizerParams(publish_period=visual_period_s))
+    out.metrics.other_people = tuple(p.name for p in scene.passers_by)
+    out.metrics.footprint_radius_m = geometry.footprint_radius_m
     r = scene.robot
     out.meta.update({
         "scene_name": scene.name, "seed": scene.seed, "log_period_s": log_period_s,

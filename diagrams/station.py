@@ -18,7 +18,8 @@ Ports (layouts of :mod:`follower.conventions`):
 * ``robot.velocity_command`` (input): ``[v_mps, omega_radps]`` for the robot's drive; left
   unconnected, the robot stands still. ``<leader>.velocity_command`` likewise for a leader
   robot (named after it, e.g. ``leader.velocity_command``).
-* ``robot.color_image``: the mast camera's ``ImageRgba8U`` (rendered when evaluated).
+* ``robot.color_image``: the mast camera's ``ImageRgba8U`` (rendered when evaluated), with
+  ``faults.image_noise_sigma`` of seeded Gaussian noise when that is set.
 * ``robot.scan``: the lidar's ranges [m], one per beam (``follow.lidar``).
 * ``robot.wheel_angles``: ``[left_rad, right_rad]``, the wheel encoders.
 * ``robot.applied_velocity``: ``[v_mps, omega_radps]`` after the drive's limits.
@@ -41,6 +42,7 @@ from follower.evaluation.clearance import ClearanceMonitor
 from follower.evaluation.ground_truth import PlanarPoseOfBodies
 from follower.scene_spec import Scene
 from follower.sensors.camera import add_rgbd_camera
+from follower.sensors.image_noise_system import ImageNoise
 from follower.sensors.lidar import LidarParams
 from follower.sensors.lidar_system import Lidar2d
 from follower.world.robot_model import CAMERA_FRAME, CHASSIS, LIDAR_FRAME, RobotGeometry
@@ -145,7 +147,14 @@ def build_station(scene: Scene, *, asset_dir: Path) -> Station:
     X_BC = plant.GetFrameByName(CAMERA_FRAME, instance).GetFixedPoseInBodyFrame()
     camera = add_rgbd_camera(builder, scene_graph, plant.GetBodyFrameIdOrThrow(chassis.index()),
                              X_BC, scene.follow.camera, name="camera")
-    builder.ExportOutput(camera.color_image_output_port(), "robot.color_image")
+    color_image = camera.color_image_output_port()
+    if scene.faults.image_noise_sigma > 0.0:
+        noise = builder.AddNamedSystem("camera_noise", ImageNoise(
+            width_px=scene.follow.camera.width_px, height_px=scene.follow.camera.height_px,
+            sigma=scene.faults.image_noise_sigma, seed=scene.seed))
+        builder.Connect(color_image, noise.GetInputPort("color_image"))
+        color_image = noise.GetOutputPort("color_image")
+    builder.ExportOutput(color_image, "robot.color_image")
 
     lidar_params = dataclasses.replace(scene.follow.lidar, seed=int(scene.seed))
     X_BL = plant.GetFrameByName(LIDAR_FRAME, instance).GetFixedPoseInBodyFrame()

@@ -25,11 +25,15 @@ class MetricSettings:
         reference_distance_m: the follow reference d_ref [m].
         tracker_period_s: the tracker's update period [s] (None: the robot did not follow).
         tracker_offset_s: the tracker's first update [s].
+        other_people: names of the people who are not the target (passers-by).
+        footprint_radius_m: the robot's footprint radius (from its model) [m].
     """
 
     reference_distance_m: float = 1.0
     tracker_period_s: float | None = None
     tracker_offset_s: float = 0.0
+    other_people: tuple[str, ...] = ()
+    footprint_radius_m: float = 0.0
 
 
 @dataclass
@@ -174,7 +178,8 @@ def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
     metrics = compute_metrics(
         recording, sim_time_s=sim_time, wall_time_s=wall,
         reference_distance_m=settings.reference_distance_m,
-        tracker_period_s=settings.tracker_period_s, tracker_offset_s=settings.tracker_offset_s)
+        tracker_period_s=settings.tracker_period_s, tracker_offset_s=settings.tracker_offset_s,
+        other_people=settings.other_people, footprint_radius_m=settings.footprint_radius_m)
     if sim.visualizer is not None and record_html:
         sim.visualizer.StopRecording()
         sim.visualizer.PublishRecording()

@@ -26,6 +26,7 @@ from follower.scene_spec import (  # noqa: F401  (re-exported: the scene's schem
     DERIVED_FIELDS,
     DriveSegment,
     DriveSettings,
+    FaultsSpec,
     FollowSettings,
     LeaderSpec,
     MarkerPlacement,
@@ -35,6 +36,7 @@ from follower.scene_spec import (  # noqa: F401  (re-exported: the scene's schem
     PersonSpec,
     RobotSpec,
     Scene,
+    VariationSpec,
 )
 
 
@@ -182,6 +184,8 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             fail(f"{field_path}.placement",
                  f"must be 'back' or 'chest', got {placement.placement!r}")
         positive(placement.height_m, f"{field_path}.height_m")
+        if not (math.isfinite(placement.yaw_deg) and abs(placement.yaw_deg) <= 90.0):
+            fail(f"{field_path}.yaw_deg", f"must be in [-90, 90], got {placement.yaw_deg}")
         positive(spec.size_m, f"{field_path}.marker.size_m")
         if spec.template_image:
             image_path = Path(spec.template_image)
@@ -259,6 +263,12 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
         fail("follow.detector.rate_hz", f"must be at most a quarter of the plant rate "
              f"({1.0 / scene.time_step_s / 4.0:g} Hz): detector, tracker, planner and "
              f"controller run one plant step apart, got {scene.follow.detector.rate_hz}")
+    for name, block in (("variation", scene.variation), ("faults", scene.faults)):
+        if block is not None:
+            try:
+                block.validate()
+            except ValueError as error:
+                fail(name, str(error))
     for stage in ("camera", "detector", "tracker", "lidar", "vfh", "controller", "odometry",
                   "drive"):
         try:

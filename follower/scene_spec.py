@@ -68,11 +68,14 @@ class MarkerPlacement:
         placement: ``"back"`` (faces away from the walking direction: towards a follower) or
             ``"chest"``.
         height_m: height of the marker centre above the ground [m].
+        yaw_deg: the marker turned about the wearer's vertical axis, counter-clockwise seen
+            from above [deg] (a badly pinned marker; sweeps vary it).
     """
 
     marker: MarkerSpec = field(default_factory=MarkerSpec)
     placement: str = "back"
     height_m: float = 1.0
+    yaw_deg: float = 0.0
 
 
 @dataclass(kw_only=True)
@@ -267,6 +270,62 @@ A picture (``template_image``) marker is always found by correlation."""
 
 
 @dataclass(kw_only=True)
+class VariationSpec:
+    """How ``follower sweep`` varies a scene, each run drawing from its own variant seed
+    (:mod:`follower.variation`). ``follower run`` never varies a scene; a drawn variant is a
+    plain scene (``variation: null``) that reproduces its run.
+
+    Attributes:
+        target_waypoint_jitter_m: each waypoint of the target's path moves by up to this in
+            x and in y, uniformly (timed samples move as a whole) [m].
+        target_speed_scale: [low, high] of the uniform factor on the target's speed.
+        passer_start_shift_s: each passer-by's start time shifts by up to this either way
+            (never before 0) [s].
+        marker_yaw_deg: the target marker's yaw on its wearer, uniform in +-this [deg].
+        light_intensity_fraction: every light's intensity scales by one uniform factor in
+            1 +- this.
+        image_noise_sigma: Gaussian camera noise of the variant, in grey levels (0 = off;
+            it sets ``faults.image_noise_sigma``).
+    """
+
+    target_waypoint_jitter_m: float = 0.3
+    target_speed_scale: list[float] = field(default_factory=lambda: [0.8, 1.2])
+    passer_start_shift_s: float = 1.0
+    marker_yaw_deg: float = 10.0
+    light_intensity_fraction: float = 0.2
+    image_noise_sigma: float = 0.0
+
+    def validate(self) -> None:
+        for name, high in (("target_waypoint_jitter_m", 2.0), ("passer_start_shift_s", 30.0),
+                           ("marker_yaw_deg", 60.0), ("light_intensity_fraction", 0.9),
+                           ("image_noise_sigma", 100.0)):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= high):
+                raise ValueError(f"{name} must be in [0, {high:g}], got {value}")
+        low, high = (self.target_speed_scale + [math.nan, math.nan])[:2]
+        if len(self.target_speed_scale) != 2 or not (0.1 <= low <= high <= 5.0):
+            raise ValueError("target_speed_scale must be [low, high] with 0.1 <= low <= high "
+                             f"<= 5, got {self.target_speed_scale}")
+
+
+@dataclass(kw_only=True)
+class FaultsSpec:
+    """Sensor faults injected into a run, drawn from the scene's seed.
+
+    Attributes:
+        image_noise_sigma: Gaussian noise added to every camera frame, in grey levels of
+            0-255 (0 = off).
+    """
+
+    image_noise_sigma: float = 0.0
+
+    def validate(self) -> None:
+        if not (math.isfinite(self.image_noise_sigma) and 0.0 <= self.image_noise_sigma <= 100.0):
+            raise ValueError(f"image_noise_sigma must be in [0, 100], got "
+                             f"{self.image_noise_sigma}")
+
+
+@dataclass(kw_only=True)
 class Scene:
     """A world to simulate.
 
@@ -284,6 +343,8 @@ class Scene:
         leader: the leader robot (the target in the robot-follows-robot experiment), or none.
         passers_by: other people (obstacles for the robot; may wear other markers).
         obstacles: static primitives.
+        variation: how sweeps vary the scene (``null``: they run it as it is).
+        faults: injected sensor faults.
     """
 
     name: str = ""
@@ -297,6 +358,8 @@ class Scene:
     leader: LeaderSpec | None = None
     passers_by: list[PersonSpec] = field(default_factory=list)
     obstacles: list[ObstacleSpec] = field(default_factory=list)
+    variation: VariationSpec | None = field(default_factory=VariationSpec)
+    faults: FaultsSpec = field(default_factory=FaultsSpec)
 
     def people(self) -> list[PersonSpec]:
         """The target (if any) then the passers-by."""

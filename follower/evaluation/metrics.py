@@ -7,6 +7,8 @@ stages add the distance, bearing, estimate and visibility metrics as their chann
 
 import numpy as np
 
+from follower.conventions import TrackStatus
+from follower.evaluation.benchmark_metrics import BENCHMARK_KEYS, benchmark_metrics
 from follower.evaluation.clearance import count_contact_onsets
 from follower.recording import Recording
 
@@ -18,9 +20,6 @@ def odometry_error_m(recording: Recording) -> float:
     p_odo = odo.at(t_end)[:2]
     p_true = true.at(t_end)[:2]
     return float(np.linalg.norm(p_odo - p_true))
-
-
-LOST_STATUS = 3  # follower.estimation.target_tracker.TrackStatus.LOST
 
 
 def true_distance_bearing(recording: Recording, t: np.ndarray,
@@ -53,7 +52,7 @@ FOLLOW_KEYS = ("mean_distance_m", "rmse_distance_m", "mean_bearing_rad", "mean_a
                "reacquired")
 WORLD_KEYS = ("odometry_error_m", "collisions", "min_clearance_m")
 RUN_KEYS = ("sim_time_s", "wall_time_s", "real_time_factor")
-METRIC_KEYS = FOLLOW_KEYS + WORLD_KEYS + RUN_KEYS
+METRIC_KEYS = FOLLOW_KEYS + WORLD_KEYS + BENCHMARK_KEYS + RUN_KEYS
 """Every key of metrics.json (DESIGN.md); a metric a run cannot have is ``null``."""
 
 
@@ -118,7 +117,7 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
     seen_times = t[seen]
     gaps = np.diff(np.r_[seen_times, t[-1]])
     out["max_loss_s"] = float(np.max(gaps)) if len(gaps) else 0.0
-    lost = status["status"] == LOST_STATUS
+    lost = status["status"] == TrackStatus.LOST
     onsets = np.flatnonzero(lost[1:] & ~lost[:-1]) + 1
     out["losses"] = int(len(onsets))
     out["reacquired"] = bool(all(np.any(seen_times > status.t[k]) for k in onsets))
@@ -127,10 +126,14 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
 
 def compute_metrics(recording: Recording, *, sim_time_s: float, wall_time_s: float,
                     reference_distance_m: float = 1.0, tracker_period_s: float | None = None,
-                    tracker_offset_s: float = 0.0) -> dict:
+                    tracker_offset_s: float = 0.0, other_people: tuple[str, ...] = (),
+                    footprint_radius_m: float = 0.0) -> dict:
     """The DESIGN.md metrics as a JSON-ready dict (SI units): every key of
     :data:`METRIC_KEYS`, ``None`` for those the run cannot have (a scripted drive has no
-    follow metrics; a run that never saw the target has no distance or estimate error)."""
+    follow metrics; a run that never saw the target has no distance or estimate error).
+    ``other_people`` (names of the people who are not the target) and the robot's
+    ``footprint_radius_m`` are for the benchmark metrics
+    (:mod:`follower.evaluation.benchmark_metrics`)."""
     metrics: dict[str, float | int | bool | None] = dict.fromkeys(METRIC_KEYS)
     if "detector.measurement" in recording and "target.marker.pose_true" in recording:
         metrics.update(follow_metrics(recording, reference_distance_m,
@@ -143,6 +146,10 @@ def compute_metrics(recording: Recording, *, sim_time_s: float, wall_time_s: flo
         metrics["min_clearance_m"] = float(np.min(clearance["min_distance_m"])) \
             if len(clearance.t) else None
         metrics["collisions"] = count_contact_onsets(clearance["in_contact"])
+    if "robot.pose_true" in recording:
+        metrics.update(benchmark_metrics(recording, other_people=list(other_people),
+                                         footprint_radius_m=footprint_radius_m,
+                                         collisions=metrics["collisions"]))
     metrics["sim_time_s"] = float(sim_time_s)
     metrics["wall_time_s"] = float(wall_time_s)
     metrics["real_time_factor"] = float(sim_time_s / wall_time_s) if wall_time_s > 0 else 0.0

@@ -248,10 +248,19 @@ def marker_pose_on_body(placement: str, x_surface_m: float, height_m: float) -> 
 MARKER_STANDOFF_M = 0.005  # the marker quad floats this far off the torso surface [m]
 
 
+def turned_in_place(X_PM: RigidTransform, yaw_deg: float) -> RigidTransform:
+    """X_PM turned by ``yaw_deg`` about the vertical through the marker's centre."""
+    if yaw_deg == 0.0:
+        return X_PM
+    return RigidTransform(RotationMatrix.MakeZRotation(math.radians(yaw_deg)) @ X_PM.rotation(),
+                          X_PM.translation())
+
+
 def add_marker_on_person(plant, body, person: PersonSpec, placement: MarkerPlacement,
                          asset_dir: Path):
-    X_PM = marker_pose_on_body(placement.placement, person.radius_m + MARKER_STANDOFF_M,
-                               placement.height_m)
+    X_PM = turned_in_place(marker_pose_on_body(
+        placement.placement, person.radius_m + MARKER_STANDOFF_M, placement.height_m),
+        placement.yaw_deg)
     return add_marker_visual(plant, body, X_PM, placement.marker, asset_dir,
                              f"{person.name}_marker")
 
@@ -309,7 +318,9 @@ def add_world(builder, scene: Scene, asset_dir: Path):
         chassis = plant.GetBodyByName(CHASSIS, leader.instance)
         # Marker board on the back of the mast, facing backwards (towards the follower).
         X_BM = marker_pose_on_body("back", 0.0, ld.marker.height_m)
-        X_BM = RigidTransform(X_BM.rotation(), [0.10 - 0.025, 0.0, ld.marker.height_m])
+        X_BM = turned_in_place(RigidTransform(X_BM.rotation(),
+                                              [0.10 - 0.025, 0.0, ld.marker.height_m]),
+                               ld.marker.yaw_deg)
         add_marker_visual(plant, chassis, X_BM, ld.marker.marker, asset_dir,
                           f"{ld.name}_marker")
         target_body, p_target_marker = chassis, X_BM.translation()

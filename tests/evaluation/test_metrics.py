@@ -5,8 +5,8 @@ import math
 
 import numpy as np
 
+from follower.conventions import TrackStatus
 from follower.evaluation.metrics import (
-    LOST_STATUS,
     METRIC_KEYS,
     compute_metrics,
     follow_metrics,
@@ -24,7 +24,10 @@ DESIGN_KEYS = {
     "mean_distance_m", "rmse_distance_m", "mean_bearing_rad", "mean_abs_bearing_rad",
     "mean_estimate_error_m", "odometry_error_m", "collisions", "min_clearance_m",
     "target_visible_fraction", "losses", "max_loss_s", "reacquired", "sim_time_s",
-    "wall_time_s", "real_time_factor"}
+    "wall_time_s", "real_time_factor",
+    # benchmark metrics (DESIGN.md; the sweep issue)
+    "success", "time_in_follow_band_fraction", "other_person_intrusion_s", "identity_switches",
+    "min_target_distance_m", "search_time_s", "path_length_m"}
 
 
 def make_recording(*, robot=None, marker=None, valid=None, status=None, estimate=None,
@@ -166,7 +169,7 @@ def test_a_lost_episode_is_counted_once_and_reacquired():
     valid[30:60] = 0.0  # unseen from t = 1.5 to 2.95 s
     status = np.full(N, TRACKING)
     status[30:45] = COASTING
-    status[45:60] = LOST_STATUS  # one episode, 15 samples long
+    status[45:60] = TrackStatus.LOST  # one episode, 15 samples long
     m = follow_metrics(make_recording(valid=valid, status=status))
     assert m["losses"] == 1
     assert m["reacquired"] is True
@@ -180,8 +183,8 @@ def test_two_lost_episodes_and_the_longest_gap():
     valid[10:20] = 0.0
     valid[50:75] = 0.0
     status = np.full(N, TRACKING)
-    status[15:20] = LOST_STATUS
-    status[60:75] = LOST_STATUS
+    status[15:20] = TrackStatus.LOST
+    status[60:75] = TrackStatus.LOST
     m = follow_metrics(make_recording(valid=valid, status=status))
     assert m["losses"] == 2 and m["reacquired"] is True
     np.testing.assert_allclose(m["max_loss_s"], T[75] - T[49])
@@ -191,7 +194,7 @@ def test_a_loss_until_the_end_is_not_reacquired():
     valid = np.ones(N)
     valid[70:] = 0.0
     status = np.full(N, TRACKING)
-    status[80:] = LOST_STATUS
+    status[80:] = TrackStatus.LOST
     m = follow_metrics(make_recording(valid=valid, status=status))
     assert m["losses"] == 1
     assert m["reacquired"] is False
@@ -203,8 +206,8 @@ def test_reacquired_needs_a_detection_after_every_loss():
     valid[20:30] = 0.0
     valid[80:] = 0.0
     status = np.full(N, TRACKING)
-    status[25:30] = LOST_STATUS  # reacquired at t[30]
-    status[90:] = LOST_STATUS  # never
+    status[25:30] = TrackStatus.LOST  # reacquired at t[30]
+    status[90:] = TrackStatus.LOST  # never
     m = follow_metrics(make_recording(valid=valid, status=status))
     assert m["losses"] == 2 and m["reacquired"] is False
 
@@ -267,7 +270,7 @@ def test_compute_metrics_of_a_scripted_run_has_only_the_world_metrics():
         del rec[name]
     m = compute_metrics(rec, sim_time_s=5.0, wall_time_s=1.0)
     world = {"odometry_error_m", "min_clearance_m", "collisions", "sim_time_s",
-             "wall_time_s", "real_time_factor"}
+             "wall_time_s", "real_time_factor", "path_length_m", "other_person_intrusion_s"}
     assert set(m) == set(METRIC_KEYS)  # every contract key, always
     assert all(m[k] is not None for k in world)
     assert all(m[k] is None for k in set(METRIC_KEYS) - world)  # null: no follow stages
