@@ -3,7 +3,7 @@ filterpy cross-check residual, and time per step (pure step, filterpy, Drake sys
 
 Scenario (per seed): a person walks a random polyline at 1.0-1.4 m/s with turns of up to
 60 deg at its waypoints; a kinematic follower robot steers on the tracker's own
-``target_range_bearing`` and velocity estimate (P control towards 1 m plus speed
+``target_distance_bearing`` and velocity estimate (P control towards 1 m plus speed
 feed-forward) with odometry = truth; the camera reports the target's range/bearing with the
 tracker's noise model when it is within 5 m and +-30 deg, drops 10 % of frames at random,
 and is blind during two occlusions (2 s and 2.5 s). Frames are stamped one step old (the
@@ -74,7 +74,7 @@ def run_seed(seed, params):
         statuses.append(int(state.status))
         # Kinematic follower: v on the distance error plus the estimated target speed along
         # the heading, omega on the bearing (both saturated).
-        d, phi = state.range_bearing
+        d, phi = state.distance_bearing
         v_target = state.mean[2] * math.cos(pose[2]) + state.mean[3] * math.sin(pose[2])
         v = float(np.clip(v_target + 1.0 * (d - params.reference_distance_m), -0.5, 2.5))
         omega = float(np.clip(2.0 * phi, -2.0, 2.0))

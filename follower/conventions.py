@@ -41,7 +41,7 @@ Signal layouts (vector ports; the ``*_SIZE`` constants below)
   (16 values) [m^2, m^2/s, m^2/s^2].
 * ``track_status``: ``[status]``, a :class:`TrackStatus` value as a float
   (:data:`TRACK_STATUS_SIZE`).
-* ``target_range_bearing`` (tracker -> controller): ``[distance_m, bearing_rad]``, the
+* ``target_distance_bearing`` (tracker -> controller): ``[distance_m, bearing_rad]``, the
   forward distance ``d = |r| cos(phi)`` (SPEC eq. 3.21) and the bearing ``phi`` of the target
   from the robot (eq. 3.20, positive to the left), :data:`DISTANCE_BEARING_SIZE`.
 * ``velocity_command`` / ``applied_velocity``: ``[v_mps, omega_radps]`` of ``B``

@@ -63,7 +63,7 @@ class FollowParams:
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         fresh_geometry: compute d and phi from the tracker's estimate, extrapolated by
             ``lead_time_s`` along its velocity, and the current odometry pose (True), or use
-            the tracker's ``target_range_bearing`` as it is (False, the thesis's wiring). The
+            the tracker's ``target_distance_bearing`` as it is (False, the thesis's wiring). The
             tracker's values are up to a tracker period old and lag the truth by ~0.2 m at
             walking speed (the frame is one camera period old when it is used).
         lead_time_s: extrapolation time of the estimate with ``fresh_geometry`` (0: the

@@ -24,7 +24,7 @@ class FollowController(LeafSystem):
 
         name: FollowController
         input_ports:
-        - target_range_bearing
+        - target_distance_bearing
         - track_status
         - steering_direction
         - free_way
@@ -36,7 +36,7 @@ class FollowController(LeafSystem):
 
     Ports (layouts of :mod:`follower.conventions`):
 
-    * ``target_range_bearing``: the tracker's ``[distance_m, bearing_rad]``, forward
+    * ``target_distance_bearing``: the tracker's ``[distance_m, bearing_rad]``, forward
       distance ``d`` [m] and bearing ``phi`` [rad] (positive left) of eqs. 3.20-3.21.
     * ``track_status``: ``[status]``, a :class:`~follower.conventions.TrackStatus`.
     * ``steering_direction``: ``[theta_rad]`` in B from the VFH+ planner, positive left.
@@ -55,7 +55,7 @@ class FollowController(LeafSystem):
     forward speed for the feed-forward is ``v_t . (cos h, sin h)`` from ``target_estimate``
     and ``pose_estimate``; with ``params.fresh_geometry`` (the default) d and phi are
     recomputed by eqs. 3.18-3.21 from the estimate extrapolated by ``lead_time_s`` and the
-    current pose, fresher than the tracker's ``target_range_bearing`` (used as it is
+    current pose, fresher than the tracker's ``target_distance_bearing`` (used as it is
     otherwise). A non-finite ``track_status`` counts as not tracking. State
     ``[v, omega]`` (the output: no direct feedthrough) and
     ``[I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]`` (the PID memory).
@@ -65,8 +65,8 @@ class FollowController(LeafSystem):
         super().__init__()
         self._params = params if params is not None else FollowParams()
         self._params.validate()
-        self._target_range_bearing_input = self.DeclareVectorInputPort(
-            "target_range_bearing", DISTANCE_BEARING_SIZE)
+        self._target_distance_bearing_input = self.DeclareVectorInputPort(
+            "target_distance_bearing", DISTANCE_BEARING_SIZE)
         self._track_status_input = self.DeclareVectorInputPort("track_status",
                                                                TRACK_STATUS_SIZE)
         self._steering_direction_input = self.DeclareVectorInputPort("steering_direction",
@@ -89,7 +89,7 @@ class FollowController(LeafSystem):
         return self._params
 
     def _update(self, context, discrete_state):
-        d, phi = self._target_range_bearing_input.Eval(context)
+        d, phi = self._target_distance_bearing_input.Eval(context)
         m = context.get_discrete_state(self._memory_index).get_value()
         memory = FollowMemory(distance_integral=m[0], distance_E=m[1], bearing_integral=m[2],
                               bearing_E=m[3], last_bearing_rad=m[4], active=bool(m[5]),

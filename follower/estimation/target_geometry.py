@@ -4,7 +4,7 @@ Sign convention (the one of :mod:`follower.conventions`, used throughout): a bea
 measured counter-clockwise from the forward axis, **positive to the left**,
 ``phi = atan2(y_B, x_B)``. A marker left of the camera's optical axis therefore has
 ``phi > 0`` in the detector (``phi = atan2(c_x - u, f_x)``), in the measurement fed to the
-tracker and in the tracker's ``target_range_bearing`` output read by the controller.
+tracker and in the tracker's ``target_distance_bearing`` output read by the controller.
 
 Camera: the optical centre sits at ``camera_offset_m = (x_c, y_c)`` in ``B`` and looks along
 ``+x_B``, so a measurement ``(range, phi)`` (horizontal range from the optical centre, bearing

@@ -181,7 +181,7 @@ class TrackState:
     mean: np.ndarray  # [x, y, vx, vy] in W
     covariance: np.ndarray  # 4x4
     status: TrackStatus
-    range_bearing: np.ndarray  # [d_m, phi_rad] for the controller (eqs. 3.20-3.21)
+    distance_bearing: np.ndarray  # [d_m, phi_rad] for the controller (eqs. 3.20-3.21)
     filter_time_s: float  # time the mean refers to
     last_stamp_s: float = -math.inf  # stamp of the last measurement consumed
     last_seen_s: float = -math.inf  # stamp of the last accepted measurement
@@ -203,14 +203,14 @@ class TrackState:
         )
 
     @classmethod
-    def from_vectors(cls, mean, covariance_flat, status, range_bearing, bookkeeping):
-        """Inverse of (mean, covariance.ravel(), [status], range_bearing, bookkeeping())."""
+    def from_vectors(cls, mean, covariance_flat, status, distance_bearing, bookkeeping):
+        """Inverse of (mean, covariance.ravel(), [status], distance_bearing, bookkeeping())."""
         b = np.asarray(bookkeeping, dtype=float)
         return cls(
             mean=np.array(mean, dtype=float),
             covariance=np.array(covariance_flat, dtype=float).reshape(4, 4),
             status=TrackStatus(int(round(float(np.asarray(status).ravel()[0])))),
-            range_bearing=np.array(range_bearing, dtype=float),
+            distance_bearing=np.array(distance_bearing, dtype=float),
             filter_time_s=float(b[0]),
             last_stamp_s=float(b[1]),
             last_seen_s=float(b[2]),
@@ -255,7 +255,7 @@ class TrackManager:
             mean=np.zeros(4),
             covariance=self._waiting_covariance(),
             status=TrackStatus.WAITING,
-            range_bearing=np.array([p.reference_distance_m, 0.0]),
+            distance_bearing=np.array([p.reference_distance_m, 0.0]),
             filter_time_s=float(time_s),
         )
         state.mean[:2] = point_ahead(pose, p.reference_distance_m)
@@ -293,7 +293,7 @@ class TrackManager:
             state,
             mean=np.array(state.mean, dtype=float),
             covariance=np.array(state.covariance, dtype=float),
-            range_bearing=np.array(state.range_bearing, dtype=float),
+            distance_bearing=np.array(state.distance_bearing, dtype=float),
             pose=np.array(state.pose, dtype=float),
         )
         time_s = float(time_s)
@@ -380,9 +380,9 @@ class TrackManager:
                 s.status = TrackStatus.COASTING
 
         if s.status == TrackStatus.WAITING:
-            s.range_bearing = np.array([p.reference_distance_m, 0.0])
+            s.distance_bearing = np.array([p.reference_distance_m, 0.0])
         else:
-            s.range_bearing = np.array(target_distance_bearing(s.mean[:2], pose_now))
+            s.distance_bearing = np.array(target_distance_bearing(s.mean[:2], pose_now))
         if pose_ok:
             s.pose = pose_now.copy()
             s.pose_time_s = time_s

@@ -24,7 +24,7 @@ class TargetTracker(LeafSystem):
         - target_estimate
         - target_covariance
         - track_status
-        - target_range_bearing
+        - target_distance_bearing
 
     Ports (layouts of :mod:`follower.conventions`):
 
@@ -35,7 +35,7 @@ class TargetTracker(LeafSystem):
       [m^2, m^2/s, m^2/s^2].
     * ``track_status``: ``[status]``, a :class:`~follower.conventions.TrackStatus`
       (0 waiting, 1 tracking, 2 coasting, 3 lost).
-    * ``target_range_bearing``: ``[distance_m, bearing_rad]`` for the controller: the
+    * ``target_distance_bearing``: ``[distance_m, bearing_rad]`` for the controller: the
       forward distance ``d = |r| cos(phi)`` [m] and the bearing ``phi`` [rad] of eqs.
       3.20-3.21 (positive to the left), from the estimate and the pose at the last update.
 
@@ -72,7 +72,7 @@ class TargetTracker(LeafSystem):
         self._mean_index = self.DeclareDiscreteState(initial.mean)
         self._covariance_index = self.DeclareDiscreteState(initial.covariance.ravel())
         self._status_index = self.DeclareDiscreteState(np.array([float(initial.status)]))
-        self._distance_bearing_index = self.DeclareDiscreteState(initial.range_bearing)
+        self._distance_bearing_index = self.DeclareDiscreteState(initial.distance_bearing)
         self._bookkeeping_index = self.DeclareDiscreteState(initial.bookkeeping())
 
         self._target_estimate_output = self.DeclareStateOutputPort(
@@ -81,8 +81,8 @@ class TargetTracker(LeafSystem):
             "target_covariance", self._covariance_index)
         self._track_status_output = self.DeclareStateOutputPort(
             "track_status", self._status_index)
-        self._target_range_bearing_output = self.DeclareStateOutputPort(
-            "target_range_bearing", self._distance_bearing_index)
+        self._target_distance_bearing_output = self.DeclareStateOutputPort(
+            "target_distance_bearing", self._distance_bearing_index)
 
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._params.period_s, offset_sec=self._params.offset_s,
@@ -118,7 +118,7 @@ class TargetTracker(LeafSystem):
             [float(new_state.status)]
         )
         discrete_state.get_mutable_vector(self._distance_bearing_index).SetFromVector(
-            new_state.range_bearing
+            new_state.distance_bearing
         )
         discrete_state.get_mutable_vector(self._bookkeeping_index).SetFromVector(
             new_state.bookkeeping()

@@ -13,22 +13,22 @@ from follower.conventions import TrackStatus
 WAITING, TRACKING = TrackStatus.WAITING, TrackStatus.TRACKING
 COASTING, LOST = TrackStatus.COASTING, TrackStatus.LOST
 
-INPUTS = {"target_range_bearing": 2, "track_status": 1, "steering_direction": 1,
+INPUTS = {"target_distance_bearing": 2, "track_status": 1, "steering_direction": 1,
           "free_way": 1, "speed_factor": 1, "target_estimate": 4, "pose_estimate": 3}
 OUTPUTS = {"velocity_command": 2}
 
 
-def make(params=None, *, range_bearing=(1.0, 0.0), status=TRACKING, steering=0.0,
+def make(params=None, *, distance_bearing=(1.0, 0.0), status=TRACKING, steering=0.0,
          free_way=1.0, speed_factor=1.0, target=(1.0, 0.0, 0.0, 0.0), pose=(0.0, 0.0, 0.0)):
     dut = FollowController(params)
     context = dut.CreateDefaultContext()
-    fix(dut, context, range_bearing=range_bearing, status=status, steering=steering,
+    fix(dut, context, distance_bearing=distance_bearing, status=status, steering=steering,
         free_way=free_way, speed_factor=speed_factor, target=target, pose=pose)
     return dut, context
 
 
-def fix(dut, context, *, range_bearing, status, steering, free_way, speed_factor, target, pose):
-    values = {"target_range_bearing": range_bearing, "track_status": [status],
+def fix(dut, context, *, distance_bearing, status, steering, free_way, speed_factor, target, pose):
+    values = {"target_distance_bearing": distance_bearing, "track_status": [status],
               "steering_direction": [steering], "free_way": [free_way],
               "speed_factor": [speed_factor], "target_estimate": target,
               "pose_estimate": pose}
@@ -69,12 +69,12 @@ def test_no_direct_feedthrough():
 
 
 def test_output_is_the_state_and_ignores_the_inputs_until_the_update():
-    dut, context = make(range_bearing=(3.0, 0.4))
+    dut, context = make(distance_bearing=(3.0, 0.4))
     np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [0, 0])
     context.SetDiscreteState(0, [0.3, -0.2])
     np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [0.3, -0.2])
     # Inputs that would make the law fail are never read by the output.
-    fix(dut, context, range_bearing=(math.nan, math.nan), status=TRACKING, steering=math.nan,
+    fix(dut, context, distance_bearing=(math.nan, math.nan), status=TRACKING, steering=math.nan,
         free_way=math.nan, speed_factor=math.nan, target=[math.nan] * 4, pose=[math.nan] * 3)
     np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [0.3, -0.2])
 
@@ -88,20 +88,20 @@ def test_default_state_is_zero_and_inactive():
 
 
 CASES = {
-    "far_left_walking": dict(range_bearing=(2.0, 0.3), target=(3.0, 1.5, 0.5, 0.2),
+    "far_left_walking": dict(distance_bearing=(2.0, 0.3), target=(3.0, 1.5, 0.5, 0.2),
                              pose=(1.0, 0.9, 0.1)),
-    "blocked": dict(range_bearing=(0.2, 0.0), free_way=0.0, steering=-0.5, speed_factor=0.6,
+    "blocked": dict(distance_bearing=(0.2, 0.0), free_way=0.0, steering=-0.5, speed_factor=0.6,
                     target=(2.0, 0.5, 0.0, 0.3), pose=(0.0, 0.0, 0.25)),
-    "coasting_close": dict(range_bearing=(0.8, -0.1), status=COASTING,
+    "coasting_close": dict(distance_bearing=(0.8, -0.1), status=COASTING,
                            target=(0.8, -0.1, -0.4, 0.0), pose=(0.0, 0.0, 0.0)),
-    "lost_far": dict(range_bearing=(4.0, -0.2), status=LOST, target=(3.0, -2.0, 0.0, 0.0),
+    "lost_far": dict(distance_bearing=(4.0, -0.2), status=LOST, target=(3.0, -2.0, 0.0, 0.0),
                      pose=(-0.5, -1.0, -0.6)),
-    "lost_near": dict(range_bearing=(0.5, 0.0), status=LOST),
-    "waiting": dict(range_bearing=(1.0, 0.0), status=WAITING),
+    "lost_near": dict(distance_bearing=(0.5, 0.0), status=LOST),
+    "waiting": dict(distance_bearing=(1.0, 0.0), status=WAITING),
 }
 
 
-THESIS_WIRING = FollowParams(fresh_geometry=False)  # d, phi from target_range_bearing
+THESIS_WIRING = FollowParams(fresh_geometry=False)  # d, phi from target_distance_bearing
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -116,7 +116,7 @@ def test_one_update_matches_the_pure_law(case):
 
     x, y, vx, vy = inputs.get("target", (1.0, 0.0, 0.0, 0.0))
     xr, yr, h = inputs.get("pose", (0.0, 0.0, 0.0))
-    d, phi = inputs["range_bearing"]
+    d, phi = inputs["distance_bearing"]
     v, omega, expected = follow_step(
         distance_m=d, bearing_rad=phi, status=inputs.get("status", TRACKING),
         steering_rad=inputs.get("steering", 0.0), free_way=inputs.get("free_way", 1.0) > 0.5,
@@ -132,7 +132,7 @@ def test_feed_forward_is_the_targets_velocity_along_the_heading():
     # robot's heading: forward speed 0.4 m/s.
     h = 0.3
     velocity = 0.8 * np.array([math.cos(h + math.pi / 3), math.sin(h + math.pi / 3)])
-    dut, context = make(range_bearing=(1.0, 0.0), target=(math.cos(h), math.sin(h), *velocity),
+    dut, context = make(distance_bearing=(1.0, 0.0), target=(math.cos(h), math.sin(h), *velocity),
                         pose=(0.0, 0.0, h))
     command, _ = update(dut, context)
     np.testing.assert_allclose(command, [0.4, 0.0], atol=1e-12)
@@ -142,7 +142,7 @@ def test_blocked_way_uses_the_range_from_the_estimates():
     # The planner blocks the way; the tracker's forward distance is 0 but the estimate is
     # 2.5 m away: v comes from 2.5 m, not 0.
     p = FollowParams(velocity_feedforward=False)
-    dut, context = make(p, range_bearing=(0.0, 0.0), free_way=0.0, steering=0.3,
+    dut, context = make(p, distance_bearing=(0.0, 0.0), free_way=0.0, steering=0.3,
                         target=(1.5, 2.0, 0.0, 0.0), pose=(0.0, 0.0, 0.0))
     command, _ = update(dut, context)
     expected_v = p.distance_pid.kp * (2.5 - 1.0 - p.distance_pid.dead_band) * math.cos(0.3)
@@ -156,7 +156,7 @@ def test_fresh_geometry_takes_d_and_phi_from_the_estimate_and_the_current_pose()
     p = FollowParams(velocity_feedforward=False, braking_decel_mps2=0.0, lead_time_s=0.0)
     pose = (1.0, -1.0, 0.4)
     target = (pose[0] + 2.0 * math.cos(0.7), pose[1] + 2.0 * math.sin(0.7), 0.0, 0.0)
-    dut, context = make(p, range_bearing=(1.0, 0.0), target=target, pose=pose)
+    dut, context = make(p, distance_bearing=(1.0, 0.0), target=target, pose=pose)
     command, _ = update(dut, context)
     d, phi = 2.0 * math.cos(0.3), 0.3
     v, omega, _ = follow_step(distance_m=d, bearing_rad=phi, status=TRACKING,
@@ -167,7 +167,7 @@ def test_fresh_geometry_takes_d_and_phi_from_the_estimate_and_the_current_pose()
     # With a lead time the estimate is extrapolated along its velocity first.
     p_lead = FollowParams(velocity_feedforward=False, braking_decel_mps2=0.0, lead_time_s=0.5)
     moving = (pose[0] + 1.5, pose[1], 1.0, 0.0)  # 1.5 m ahead along W's x, moving +x
-    dut, context = make(p_lead, range_bearing=(1.0, 0.0), target=moving, pose=pose)
+    dut, context = make(p_lead, distance_bearing=(1.0, 0.0), target=moving, pose=pose)
     lead_command, _ = update(dut, context)
     d_lead = 2.0 * math.cos(0.4)  # extrapolated 0.5 m: 2.0 m along W's x, heading 0.4
     v_lead, _, _ = follow_step(distance_m=d_lead, bearing_rad=-0.4, status=TRACKING,
@@ -177,7 +177,7 @@ def test_fresh_geometry_takes_d_and_phi_from_the_estimate_and_the_current_pose()
 
 
 def test_repeated_updates_match_iterating_the_pure_law():
-    dut, context = make(THESIS_WIRING, range_bearing=(2.0, 0.2), target=(2.0, 0.4, 0.3, 0.0))
+    dut, context = make(THESIS_WIRING, distance_bearing=(2.0, 0.2), target=(2.0, 0.4, 0.3, 0.0))
     simulator = Simulator(dut, context)
     memory = FollowMemory()
     p = dut.params
@@ -198,17 +198,17 @@ def test_repeated_updates_match_iterating_the_pure_law():
 @pytest.mark.parametrize("status", list(TrackStatus))
 def test_non_finite_inputs_give_a_finite_command_and_state(status):
     nan, inf = math.nan, math.inf
-    dut, context = make(range_bearing=(nan, inf), status=status, steering=nan, free_way=nan,
+    dut, context = make(distance_bearing=(nan, inf), status=status, steering=nan, free_way=nan,
                         speed_factor=inf, target=(nan, 1.0, inf, nan), pose=(nan, 0.0, -inf))
     command, memory = update(dut, context)
     assert np.all(np.isfinite(command)) and np.all(np.isfinite(memory))
-    dut, context = make(range_bearing=(2.0, 0.1), status=status, steering=nan, free_way=0.0,
+    dut, context = make(distance_bearing=(2.0, 0.1), status=status, steering=nan, free_way=0.0,
                         speed_factor=nan, target=(nan, nan, nan, nan), pose=(0.0, 0.0, nan))
     command, memory = update(dut, context)
     assert np.all(np.isfinite(command)) and np.all(np.isfinite(memory))
 
 
 def test_non_finite_status_is_treated_as_not_tracking():
-    dut, context = make(range_bearing=(2.0, 0.1), status=math.nan)
+    dut, context = make(distance_bearing=(2.0, 0.1), status=math.nan)
     command, memory = update(dut, context)
     np.testing.assert_allclose(command, [0.0, 0.0])

@@ -100,7 +100,7 @@ def test_waiting_estimate_keeps_the_robot_still():
     state = dut.initial_state()
     assert state.status == TrackStatus.WAITING
     np.testing.assert_allclose(state.mean, [1.5, 0.0, 0.0, 0.0])
-    np.testing.assert_allclose(state.range_bearing, [1.5, 0.0])
+    np.testing.assert_allclose(state.distance_bearing, [1.5, 0.0])
     # Odometry drifts/turns while waiting: the estimate stays straight ahead at 1.5 m.
     pose = [0.3, -0.2, 2.0]
     state, report = dut.step(state, time_s=0.1, pose=pose, measurement=NO_MEASUREMENT)
@@ -109,7 +109,7 @@ def test_waiting_estimate_keeps_the_robot_still():
         state.mean[:2], [0.3 + 1.5 * math.cos(2.0), -0.2 + 1.5 * math.sin(2.0)]
     )
     np.testing.assert_allclose(state.mean[2:], 0.0)
-    np.testing.assert_allclose(state.range_bearing, [1.5, 0.0])
+    np.testing.assert_allclose(state.distance_bearing, [1.5, 0.0])
 
 
 def test_first_detection_initialises_at_the_measurement_with_polar_covariance():
@@ -323,7 +323,7 @@ def tracking_state(dut, seed=13):
 def assert_same_state(a: TrackState, b: TrackState):
     np.testing.assert_array_equal(a.mean, b.mean)
     np.testing.assert_array_equal(a.covariance, b.covariance)
-    np.testing.assert_array_equal(a.range_bearing, b.range_bearing)
+    np.testing.assert_array_equal(a.distance_bearing, b.distance_bearing)
     assert a.status == b.status
 
 
@@ -357,7 +357,7 @@ def test_non_finite_pose_does_not_corrupt_the_track():
                            measurement=[1.0, 1.2, 0.1, t])
     assert report.outcome == "invalid"
     assert np.all(np.isfinite(got.mean)) and np.all(np.isfinite(got.covariance))
-    assert np.all(np.isfinite(got.range_bearing)) and np.all(np.isfinite(got.pose))
+    assert np.all(np.isfinite(got.distance_bearing)) and np.all(np.isfinite(got.pose))
     np.testing.assert_array_equal(got.pose, state.pose)
 
 
@@ -413,13 +413,13 @@ def test_measurement_between_steps_uses_the_pose_at_its_stamp():
     t, s, _ = log[-1]
     pose = pose_of(t)
     expected_phi = math.atan2(target[1] - pose[1], target[0] - pose[0]) - pose[2]
-    np.testing.assert_allclose(s.range_bearing[1], expected_phi, atol=1e-9)
+    np.testing.assert_allclose(s.distance_bearing[1], expected_phi, atol=1e-9)
 
 
 def test_state_round_trips_through_vectors():
     dut = TrackManager()
     state = tracking_state(dut)
     back = TrackState.from_vectors(state.mean, state.covariance.ravel(), [float(state.status)],
-                                   state.range_bearing, state.bookkeeping())
+                                   state.distance_bearing, state.bookkeeping())
     assert_same_state(back, state)
     np.testing.assert_array_equal(back.bookkeeping(), state.bookkeeping())

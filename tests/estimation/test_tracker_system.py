@@ -14,7 +14,7 @@ from follower.estimation.tracker_system import TargetTracker, TrackerParams
 
 INPUTS = {"measurement": 4, "pose_estimate": 3}
 OUTPUTS = {"target_estimate": 4, "target_covariance": 16, "track_status": 1,
-           "target_range_bearing": 2}
+           "target_distance_bearing": 2}
 
 
 def make(params=None, measurement=(0.0, 0.0, 0.0, 0.0), pose=(0.0, 0.0, 0.0)):
@@ -56,7 +56,7 @@ def test_periodic_update_at_the_parameter_period(period):
 def test_default_context_is_waiting_and_keeps_the_robot_still():
     dut, context = make(TrackerParams(reference_distance_m=1.0))
     np.testing.assert_allclose(output(dut, context, "target_estimate"), [1.0, 0.0, 0.0, 0.0])
-    np.testing.assert_allclose(output(dut, context, "target_range_bearing"), [1.0, 0.0])
+    np.testing.assert_allclose(output(dut, context, "target_distance_bearing"), [1.0, 0.0])
     assert output(dut, context, "track_status")[0] == float(TrackStatus.WAITING)
     P = output(dut, context, "target_covariance").reshape(4, 4)
     assert np.all(np.linalg.eigvalsh(P) > 0)
@@ -71,7 +71,7 @@ def test_one_update_from_waiting_matches_the_closed_form():
     mean = new.get_vector(0).value()
     cov = new.get_vector(1).value().reshape(4, 4)
     status = new.get_vector(2).value()
-    range_bearing = new.get_vector(3).value()
+    distance_bearing = new.get_vector(3).value()
 
     # Closed form: camera at p + R(h) [0.12, 0]; target = camera + r [cos(h+phi), sin(h+phi)].
     h = pose[2]
@@ -89,7 +89,7 @@ def test_one_update_from_waiting_matches_the_closed_form():
     assert status[0] == float(TrackStatus.TRACKING)
     rel = target - pose[:2]
     phi_c = math.atan2(rel[1], rel[0]) - h
-    np.testing.assert_allclose(range_bearing, [np.hypot(*rel) * math.cos(phi_c), phi_c],
+    np.testing.assert_allclose(distance_bearing, [np.hypot(*rel) * math.cos(phi_c), phi_c],
                                atol=1e-14)
     # The context itself is unchanged by evaluating the update (outputs are state).
     assert output(dut, context, "track_status")[0] == float(TrackStatus.WAITING)
@@ -140,8 +140,8 @@ def test_simulation_matches_the_pure_track_manager():
         np.testing.assert_allclose(output(dut, context, "target_covariance"),
                                    state.covariance.ravel(), rtol=0, atol=1e-12)
         assert output(dut, context, "track_status")[0] == float(state.status)
-        np.testing.assert_allclose(output(dut, context, "target_range_bearing"),
-                                   state.range_bearing, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(output(dut, context, "target_distance_bearing"),
+                                   state.distance_bearing, rtol=0, atol=1e-12)
     assert state.status == TrackStatus.TRACKING
     np.testing.assert_allclose(state.mean[:2], [1.5 + 3.9, 0.3], atol=0.2)
 
@@ -151,7 +151,7 @@ def test_marker_left_of_the_camera_gives_a_positive_controller_bearing():
     pose = np.array([1.0, 2.0, -0.7])
     dut, context = make(params, measurement=[1.0, 1.5, 0.2, 0.0], pose=pose)
     Simulator(dut, context).AdvanceTo(0.05)
-    d, phi = output(dut, context, "target_range_bearing")
+    d, phi = output(dut, context, "target_distance_bearing")
     assert phi > 0
     target = measurement_to_world(1.5, 0.2, pose, params.camera_offset_m)
     np.testing.assert_allclose(output(dut, context, "target_estimate")[:2], target, atol=1e-12)
