@@ -20,8 +20,9 @@ from follower.errors import UserError
 SUBCOMMANDS = {
     "run": ("diagrams.run_command", "simulate a scene; record, replay, live Meshcat"),
     "diagram": ("diagrams.follow_graph", "draw the wired diagram of a scene as SVG"),
-    "detect": ("follower.perception.detect_cli", "run a marker detector on image files"),
+    "detect": ("diagrams.detect_command", "run a marker detector on image files"),
     "bench-detectors": ("diagrams.detector_bench", "the thesis's table 5.1 for each detector"),
+    "sweep": ("diagrams.sweep", "many varied runs per scene and --set combination, on Ray"),
 }
 
 

@@ -38,7 +38,8 @@ from follower.estimation.odometry import OdometryParams
 from follower.estimation.odometry_system import Odometry
 from follower.estimation.target_tracker import TrackerParams
 from follower.estimation.tracker_system import TargetTracker
-from follower.perception.marker_detector_system import MarkerDetector, MarkerDetectorParams
+from follower.perception.marker_detection import MarkerDetectorParams
+from follower.perception.marker_detector_system import MarkerDetector
 from follower.planning.vfh_system import VfhPlanner
 from follower.scene_spec import Scene
 from follower.sensors.lidar import LidarParams
@@ -137,7 +138,7 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.Connect(pose, planner.GetInputPort("pose_estimate"))
 
     controller = builder.AddNamedSystem("follow_controller", FollowController(params.controller))
-    for name in ("target_range_bearing", "track_status"):
+    for name in ("target_distance_bearing", "track_status"):
         builder.Connect(tracker.GetOutputPort(name), controller.GetInputPort(name))
     for name in PLANNER_OUTPUTS:
         builder.Connect(planner.GetOutputPort(name), controller.GetInputPort(name))
@@ -154,7 +155,7 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.ExportOutput(detector.GetOutputPort("measurement"), "measurement")
     for name in ("target_estimate", "target_covariance", "track_status"):
         builder.ExportOutput(tracker.GetOutputPort(name), name)
-    builder.ExportOutput(tracker.GetOutputPort("target_range_bearing"),
+    builder.ExportOutput(tracker.GetOutputPort("target_distance_bearing"),
                          "target_distance_bearing")
     builder.ExportOutput(steering.get_output_port(), "steering")
     diagram = builder.Build()

@@ -200,15 +200,50 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             fail(f"{field_path}.marker", str(error))
 
     def person(p: PersonSpec, field_path: str) -> None:
-        if len(p.path.waypoints_m) < 2:
-            fail(f"{field_path}.path.waypoints_m", "a path needs at least 2 points")
-        for i, w in enumerate(p.path.waypoints_m):
-            xy(w, f"{field_path}.path.waypoints_m[{i}]")
-        if len({tuple(w) for w in p.path.waypoints_m}) < 2:
-            fail(f"{field_path}.path.waypoints_m", "a path needs at least 2 distinct points")
-        positive(p.path.speed_mps, f"{field_path}.path.speed_mps")
-        if p.path.start_time_s < 0 or p.path.turn_time_s < 0:
-            fail(f"{field_path}.path", "start_time_s and turn_time_s must be >= 0")
+        path, here, default = p.path, f"{field_path}.path", PathSpec()
+        if path.waypoints_m and path.samples_txy:
+            fail(here, "give waypoints_m (walked at speed_mps) or samples_txy (timed), not both")
+        if not path.waypoints_m and not path.samples_txy:
+            fail(here, "a path needs waypoints_m (at least 2 points) or samples_txy "
+                 "(at least 2 samples [t_s, x_m, y_m])")
+        if path.samples_txy:
+            for name in ("speed_mps", "start_time_s", "turn_time_s"):
+                if getattr(path, name) != getattr(default, name):
+                    fail(f"{here}.{name}", "is for waypoints_m paths: samples_txy carry "
+                         "their own times")
+            samples = path.samples_txy
+            if len(samples) < 2:
+                fail(f"{here}.samples_txy", "a timed path needs at least 2 samples")
+            for i, row in enumerate(samples):
+                if len(row) != 3 or not all(math.isfinite(v) for v in row):
+                    fail(f"{here}.samples_txy[{i}]",
+                         f"expected [t_s, x_m, y_m] (3 finite numbers), got {row}")
+            if samples[0][0] < 0:
+                fail(f"{here}.samples_txy[0]", f"times must be >= 0, got {samples[0][0]}")
+            for i in range(1, len(samples)):
+                (t0, x0, y0), (t1, x1, y1) = samples[i - 1], samples[i]
+                if not t1 > t0:
+                    fail(f"{here}.samples_txy[{i}]",
+                         f"times must increase strictly, got {t1} s after {t0} s")
+                speed = math.hypot(x1 - x0, y1 - y0) / (t1 - t0)  # [m/s]
+                if speed > PathSpec.HUMAN_MAX_SPEED_MPS:
+                    fail(f"{here}.samples_txy[{i}]",
+                         f"{speed:.3g} m/s from the sample before is faster than a person "
+                         f"walks (at most {PathSpec.HUMAN_MAX_SPEED_MPS:g} m/s)")
+            positive(path.max_turn_rate_degps, f"{here}.max_turn_rate_degps")
+        else:
+            if path.max_turn_rate_degps != default.max_turn_rate_degps:
+                fail(f"{here}.max_turn_rate_degps",
+                     "is for samples_txy paths (waypoints_m paths turn over turn_time_s)")
+            if len(p.path.waypoints_m) < 2:
+                fail(f"{field_path}.path.waypoints_m", "a path needs at least 2 points")
+            for i, w in enumerate(p.path.waypoints_m):
+                xy(w, f"{field_path}.path.waypoints_m[{i}]")
+            if len({tuple(w) for w in p.path.waypoints_m}) < 2:
+                fail(f"{field_path}.path.waypoints_m", "a path needs at least 2 distinct points")
+            positive(p.path.speed_mps, f"{field_path}.path.speed_mps")
+            if p.path.start_time_s < 0 or p.path.turn_time_s < 0:
+                fail(f"{field_path}.path", "start_time_s and turn_time_s must be >= 0")
         positive(p.height_m, f"{field_path}.height_m")
         positive(p.radius_m, f"{field_path}.radius_m")
         rgba(p.shirt_rgba, f"{field_path}.shirt_rgba")
@@ -283,6 +318,8 @@ def scene_to_yaml(scene: Scene) -> str:
     from pydrake.common.yaml import yaml_dump_typed
 
     data = yaml.safe_load(yaml_dump_typed(scene))
+    if scene.variation is None:  # the dump leaves out None, whose default is the defaults
+        data["variation"] = None
     for dotted in DERIVED_FIELDS:
         *parents, leaf = dotted.split(".")
         node = data

@@ -1,4 +1,4 @@
-"""``follower detect`` (follower/perception/detect_cli.py)."""
+"""``follower detect`` (diagrams/detect_command.py)."""
 
 import json
 
