@@ -182,7 +182,9 @@ def _row(run: dict, metrics: dict | None, error: str | None) -> dict:
 
 def _start_ray(args):
     import logging
+    import os
 
+    os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "error")  # no C++ INFO lines on stderr
     import ray
 
     if args.address is not None:
