@@ -6,7 +6,8 @@
     follower stack.velocity_command -> station.robot.velocity_command
 
 and for a scripted ``robot.drive`` the scripted stack (with odometry) in its place. A
-leader robot is driven by its own scripted stack. The station (``diagrams/station.py``) and
+leader robot is driven by its own scripted stack, or by a given driver (``leader_stack``:
+the keyboard's in ``follower teleop``). The station (``diagrams/station.py``) and
 the stacks (``diagrams/follower_stack.py``) are Diagrams of their own, so ``follower
 diagram`` shows them as boxes that expand. Every channel of the recording is a logger on
 an exported port, sampled every ``log_period_s``. :mod:`follower.runner` runs the result.
@@ -57,7 +58,8 @@ def _log_follower(sim: Simulation, builder, stack, log_period_s: float) -> None:
 
 
 def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 0.05,
-          visual_period_s: float = 1.0 / 30.0) -> FollowDiagram:
+          visual_period_s: float = 1.0 / 30.0, leader_stack: Stack | None = None
+          ) -> FollowDiagram:
     """Builds the diagram of ``scene``.
 
     Args:
@@ -66,7 +68,14 @@ def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 
         meshcat: if given, a MeshcatVisualizer publishes to it (live view / HTML replay).
         log_period_s: sampling period of every logged channel [s].
         visual_period_s: Meshcat publish period [s].
+        leader_stack: the leader robot's driver (default: its scripted stack from the scene),
+            e.g. the keyboard's (``diagrams/teleop.py``). Its ``velocity_command`` drives
+            ``<leader>.velocity_command`` and is recorded as ``<leader>.command``; each of
+            its inputs is fed from the robot stack's output of the same name, else the
+            station's, else left unconnected.
     """
+    if leader_stack is not None and scene.leader is None:
+        raise ValueError(f"scene {scene.name}: a leader_stack needs a scene with a leader")
     builder = DiagramBuilder()
     station = build_station(scene, asset_dir=asset_dir)
     station_sys = builder.AddSystem(station.diagram)
@@ -103,10 +112,21 @@ def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 
                     station_sys.GetInputPort("robot.velocity_command"))
     if scene.leader is not None:
         name = scene.leader.name
-        leader = builder.AddSystem(build_scripted_stack(scene.leader.drive,
-                                                        name=f"{name}_script_stack").diagram)
+        scripted = leader_stack is None
+        if scripted:
+            leader_stack = build_scripted_stack(scene.leader.drive, name=f"{name}_script_stack")
+        leader = builder.AddSystem(leader_stack.diagram)
+        for k in range(leader.num_input_ports()):
+            port = leader.get_input_port(k)
+            source = next((s for s in (stack_sys, station_sys)
+                           if s.HasOutputPort(port.get_name())), None)
+            if source is not None:
+                builder.Connect(source.GetOutputPort(port.get_name()), port)
         builder.Connect(leader.GetOutputPort("velocity_command"),
                         station_sys.GetInputPort(f"{name}.velocity_command"))
+        if not scripted:  # a scripted leader's commands are the scene's; a driver's are not
+            out.log(builder, leader.GetOutputPort("velocity_command"), f"{name}.command",
+                    ("v_mps", "omega_radps"), log_period_s)
 
     for name in station.truth_bodies:
         out.log(builder, station_sys.GetOutputPort(f"{name}.pose_true"), f"{name}.pose_true",

@@ -51,6 +51,61 @@ def print_summary(name: str, result, stream=sys.stdout) -> None:
                   file=stream)
 
 
+def print_outputs(record: Path | None, html: Path | None, stream=sys.stdout) -> None:
+    """Where the run folder's recording and the replay were written."""
+    if record is not None:
+        print(f"  recording: {record / 'recording.npz'}", file=stream)
+    if html is not None:
+        print(f"  replay: {html}", file=stream)
+
+
+def simulate_and_write(scene, scene_path: Path, build_sim, *, duration_s: float,
+                       record: Path | None, html: Path | None, meshcat=None,
+                       **simulate_args):
+    """Builds, simulates and writes a run the way ``follower run`` does (``teleop`` too).
+
+    Args:
+        scene: the loaded scene (copied into the run folder as ``scene.yaml``).
+        scene_path: its file (``meta.json``'s ``scene``).
+        build_sim: ``build_sim(asset_dir)`` -> the :class:`~follower.runner.Simulation`;
+            generated textures go to a temporary ``asset_dir``, removed afterwards (the
+            HTML replay embeds them), so nothing is written before the run has produced
+            something.
+        duration_s: simulated time [s].
+        record: the run folder (:func:`~follower.run_output.write_run`), or None.
+        html: the replay (:func:`~follower.run_output.write_html`), or None.
+        meshcat: the Meshcat the diagram's visualizer publishes to (for ``html``; framed on
+            the scene when the run starts unless ``simulate_args`` has ``on_initialized``).
+        simulate_args: more arguments of :func:`~follower.runner.simulate`.
+
+    Returns:
+        the result, or None if Ctrl-C interrupted the run (what ran so far is written,
+        ``meta.json`` says ``"completed": false``).
+    """
+    asset_dir = Path(tempfile.mkdtemp(prefix="follower-assets-"))
+    if meshcat is not None:
+        simulate_args.setdefault("on_initialized", lambda: frame_meshcat(meshcat, scene))
+    try:
+        sim = build_sim(asset_dir)
+        meta = {"scene": str(scene_path), **sim.meta}
+
+        def save(result):
+            if record is not None:
+                write_run(record, result, scene_yaml=scene_to_yaml(scene), meta=meta)
+            if html is not None:
+                write_html(html, meshcat)
+
+        result = simulate(sim, duration_s=duration_s, record_html=html is not None,
+                          on_interrupt=save, **simulate_args)
+        save(result)
+    except KeyboardInterrupt:
+        print("interrupted: kept the recording of what ran so far", file=sys.stderr)
+        return None
+    finally:
+        shutil.rmtree(asset_dir, ignore_errors=True)
+    return result
+
+
 def run(args) -> int:
     scene = load_scene(args.scene)  # UserError on a bad scene: nothing written yet
     duration = scene.duration_s if args.duration is None else args.duration
@@ -64,34 +119,14 @@ def run(args) -> int:
     meshcat = make_meshcat() if (args.meshcat or args.html) else None
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
-    # Generated textures live in a temporary folder: nothing is written next to the
-    # recording until the run has produced something (the HTML replay embeds them).
-    asset_dir = Path(tempfile.mkdtemp(prefix="follower-assets-"))
-    try:
-        follow = build(scene, asset_dir=asset_dir, meshcat=meshcat)
-        meta = {"scene": str(args.scene), **follow.meta}
-
-        def save(result):
-            if args.record is not None:
-                write_run(args.record, result, scene_yaml=scene_to_yaml(scene), meta=meta)
-            if args.html is not None:
-                write_html(args.html, meshcat)
-
-        result = simulate(follow, duration_s=duration, record_html=args.html is not None,
-                          progress=not args.quiet, on_interrupt=save,
-                          on_initialized=(lambda: frame_meshcat(meshcat, scene))
-                          if meshcat is not None else None)
-        save(result)
-    except KeyboardInterrupt:
-        print("interrupted: kept the recording of what ran so far", file=sys.stderr)
+    result = simulate_and_write(
+        scene, args.scene, lambda asset_dir: build(scene, asset_dir=asset_dir, meshcat=meshcat),
+        duration_s=duration, record=args.record, html=args.html, meshcat=meshcat,
+        progress=not args.quiet)
+    if result is None:
         return 130
-    finally:
-        shutil.rmtree(asset_dir, ignore_errors=True)
     print_summary(scene.name, result)
-    if args.record is not None:
-        print(f"  recording: {args.record / 'recording.npz'}")
-    if args.html is not None:
-        print(f"  replay: {args.html}")
+    print_outputs(args.record, args.html)
     if args.meshcat and sys.stdin.isatty():
         input("Meshcat is still serving; press Enter to quit. ")
     return 0
