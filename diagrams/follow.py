@@ -165,6 +165,7 @@ def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 
 def frame_meshcat(meshcat, scene: Scene) -> None:
     """Hides the grid (it z-fights the floor) and looks at the scene from above-behind."""
     points = [scene.robot.start_xy_m] + [w for p in scene.people() for w in p.path.waypoints_m]
+    points += [row[1:3] for p in scene.people() for row in p.path.samples_txy]  # timed paths
     points += [ob.xy_m for ob in scene.obstacles]
     if scene.leader is not None:
         points.append(scene.leader.start_xy_m)

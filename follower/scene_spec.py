@@ -80,19 +80,36 @@ class MarkerPlacement:
 
 @dataclass(kw_only=True)
 class PathSpec:
-    """A walked path: straight segments between waypoints at a constant speed.
+    """A walked path: waypoints walked at a constant speed, or timed samples.
+
+    A path has either ``waypoints_m`` (straight segments at ``speed_mps``, with
+    ``start_time_s`` and ``turn_time_s``) or ``samples_txy`` (with ``max_turn_rate_degps``),
+    never both; the other kind's fields keep their defaults.
 
     Attributes:
         waypoints_m: [[x, y], ...] in the scene frame, at least two [m].
         speed_mps: walking speed along the path.
         start_time_s: the person stands at the first waypoint until then.
         turn_time_s: time spent turning the body at each corner (centred on the corner).
+        samples_txy: [[t, x, y], ...] timed samples, e.g. a recorded pedestrian track [s, m, m]:
+            at least two, times >= 0 and strictly increasing, at most
+            ``HUMAN_MAX_SPEED_MPS`` between consecutive samples. The body passes through
+            every sample at its time on a C1 cubic, stands still between equal samples, and
+            stands at the first sample before its time and at the last after
+            (:func:`follower.world.walk_path.timed_knots`).
+        max_turn_rate_degps: top yaw rate of a body on ``samples_txy`` [deg/s]: it turns
+            towards its direction of motion no faster, and keeps its heading while slower
+            than 0.2 m/s (standing).
     """
+
+    HUMAN_MAX_SPEED_MPS = 3.0  # a class constant, not a field: the fastest a sample may move
 
     waypoints_m: list[list[float]] = field(default_factory=list)
     speed_mps: float = 1.0
     start_time_s: float = 0.0
     turn_time_s: float = 0.6
+    samples_txy: list[list[float]] = field(default_factory=list)
+    max_turn_rate_degps: float = 180.0
 
 
 @dataclass(kw_only=True)

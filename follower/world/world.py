@@ -66,7 +66,7 @@ from follower.world.robot_model import (
     RobotGeometry,
     read_robot_geometry,
 )
-from follower.world.walk_path import walk_knots
+from follower.world.walk_path import path_knots
 
 
 def xy_yaw_to_transform(x: float, y: float, yaw: float, z: float = 0.0) -> RigidTransform:
@@ -223,8 +223,9 @@ def add_person(plant, person: PersonSpec, asset_dir: Path, *, is_target: bool) -
                                     _friction_props(0.5))
     if person.marker is not None:
         add_marker_on_person(plant, torso, person, person.marker, asset_dir)
-    t, q = walk_knots(person.path.waypoints_m, speed_mps=person.path.speed_mps,
-                      start_time_s=person.path.start_time_s, turn_time_s=person.path.turn_time_s)
+    # Timed samples lead by one plant step: the PD-tracked body lags its desired state by
+    # one step, so it is at each sample at the sample's time (waypoint walks keep theirs).
+    t, q = path_knots(person.path, lead_s=plant.time_step())
     trajectory = PiecewisePolynomial.FirstOrderHold(t, q)
     joints[0].set_default_translation(q[0, 0])
     joints[1].set_default_translation(q[1, 0])

@@ -5,7 +5,18 @@ import math
 import numpy as np
 import pytest
 
-from follower.world.walk_path import path_duration, position_at, segment_headings, walk_knots
+from follower.scene_spec import PathSpec
+from follower.world.walk_path import (
+    KNOT_PERIOD_S,
+    first_heading,
+    path_duration,
+    path_knots,
+    position_at,
+    sample_velocities,
+    segment_headings,
+    timed_knots,
+    walk_knots,
+)
 
 
 def test_straight_walk_is_constant_speed_along_the_line():
@@ -121,3 +132,130 @@ def test_a_path_needs_two_distinct_points(waypoints):
 def test_speed_must_be_positive(speed):
     with pytest.raises(ValueError, match="speed_mps"):
         walk_knots([[0, 0], [1, 0]], speed_mps=speed)
+
+
+# Timed samples (samples_txy): a C1 cubic through every sample, stops, heading.
+
+
+def stop_and_turn_samples():
+    """East at 1.2 m/s, a 5 s stop at (6, 0), then north: samples every 0.4 s from 0.8 s.
+
+    The walker speeds up and slows down over one sample period at each end of a leg.
+    """
+    east = [0.0, 0.24, 0.72, 1.2, 1.68, 2.16, 2.64, 3.12, 3.6, 4.08, 4.56, 5.04, 5.52, 5.76, 6.0]
+    rows = [[0.8 + 0.4 * k, x, 0.0] for k, x in enumerate(east)]
+    t_stop = rows[-1][0]
+    rows += [[t_stop + 0.4 * k, 6.0, 0.0] for k in range(1, 13)]  # 4.8 s more at (6, 0)
+    t_go = rows[-1][0]
+    rows += [[t_go + 0.4 * k, 6.0, y] for k, y in enumerate(east[1:], 1)]
+    return np.round(np.asarray(rows), 9), t_stop, t_go
+
+
+def test_timed_knots_pass_through_every_sample_at_its_time_less_the_lead():
+    samples, _, _ = stop_and_turn_samples()
+    for lead in (0.0, 0.01):
+        t, q = timed_knots(samples, max_turn_rate_radps=math.pi, lead_s=lead)
+        assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+        np.testing.assert_allclose(position_at(t, q, samples[:, 0] - lead)[:2].T,
+                                   samples[:, 1:], atol=1e-12)
+        assert np.max(np.diff(t)) <= KNOT_PERIOD_S + 1e-9 or t[1] == samples[0, 0] - lead
+
+
+def test_timed_walk_is_c1_where_a_first_order_hold_on_the_samples_would_jump():
+    # A sharp 90 deg corner walked at 1 m/s, sampled at 2.5 Hz: the raw polyline's velocity
+    # jumps by 1.41 m/s at the corner sample (2 s). The knots' velocity changes from knot to
+    # knot by (acceleration x knot spacing): halving the spacing halves the largest change,
+    # so the velocity is continuous (a jump would stay).
+    rows = [[0.4 * k, min(0.4 * k, 2.0), max(0.0, 0.4 * k - 2.0)] for k in range(11)]
+    raw = np.diff(np.asarray(rows)[:, 1:], axis=0).T / 0.4
+    assert np.max(np.linalg.norm(np.diff(raw, axis=1), axis=0)) == pytest.approx(math.sqrt(2))
+    largest = []
+    for period in (0.02, 0.01):
+        t, q = timed_knots(rows, max_turn_rate_radps=math.pi, knot_period_s=period)
+        slopes = np.diff(q[:2], axis=1) / np.diff(t)  # the first-order hold's velocity [m/s]
+        jumps = np.linalg.norm(np.diff(slopes, axis=1), axis=0)
+        largest.append(np.max(jumps))
+    assert largest[0] < 0.15 * math.sqrt(2)
+    assert largest[1] / largest[0] == pytest.approx(0.5, abs=0.05)
+
+
+def test_sample_velocities_are_exact_on_uniform_acceleration_and_zero_at_ends_and_stops():
+    t = np.array([0.0, 0.3, 0.5, 1.1, 1.4, 2.0])  # uneven spacing
+    xy = np.column_stack([0.75 * t**2, -0.5 * t**2 + t])  # constant acceleration
+    v = sample_velocities(t, xy)
+    np.testing.assert_allclose(v[1:-1], np.column_stack([1.5 * t, -t + 1.0])[1:-1],
+                               atol=1e-12)
+    np.testing.assert_allclose(v[[0, -1]], 0.0)
+    t2 = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    xy2 = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
+    np.testing.assert_allclose(sample_velocities(t2, xy2)[1:3], 0.0)  # both ends of the stop
+
+
+def test_timed_walk_stands_still_between_equal_samples_and_keeps_its_heading():
+    samples, t_stop, t_go = stop_and_turn_samples()
+    t, q = timed_knots(samples, max_turn_rate_radps=math.pi)
+    during = position_at(t, q, np.linspace(t_stop, t_go, 200))
+    np.testing.assert_allclose(during[:2].T, np.tile([6.0, 0.0], (200, 1)), atol=1e-12)
+    np.testing.assert_allclose(during[2], 0.0, atol=0.0)  # still facing east, where it came from
+    # Before its first sample it stands there, facing its first direction of travel (east);
+    # after its last it stands at the last, facing north.
+    before = position_at(t, q, [0.0, 0.4, 0.8])
+    np.testing.assert_allclose(before.T, np.tile([0.0, 0.0, 0.0], (3, 1)), atol=1e-12)
+    np.testing.assert_allclose(position_at(t, q, 100.0), [6.0, 6.0, math.pi / 2], atol=1e-12)
+
+
+def test_timed_walk_faces_its_motion_and_turns_no_faster_than_the_limit():
+    samples, t_stop, t_go = stop_and_turn_samples()
+    rate = math.radians(120.0)
+    t, q = timed_knots(samples, max_turn_rate_radps=rate)
+    assert np.max(np.abs(np.diff(q[2]) / np.diff(t))) <= rate * (1 + 1e-9)
+    # Walking east and then north at speed (well after the turn): facing along the motion.
+    np.testing.assert_allclose(position_at(t, q, np.linspace(1.6, 4.4, 20))[2], 0.0, atol=1e-12)
+    later = position_at(t, q, np.linspace(t_go + 1.6, samples[-1, 0] - 0.8, 20))[2]
+    np.testing.assert_allclose(later, math.pi / 2, atol=1e-12)
+    # The turn on setting off: it starts once the body moves faster than 0.2 m/s and takes
+    # 90 deg / rate; the body yaw is continuous through it.
+    yaw = position_at(t, q, np.arange(t_go, t_go + 2.0, 0.01))[2]
+    turning = np.flatnonzero((yaw > 1e-9) & (yaw < math.pi / 2 - 1e-9))
+    assert (turning[-1] - turning[0] + 2) * 0.01 == pytest.approx(math.pi / 2 / rate, abs=0.03)
+
+
+def test_timed_walk_led_past_time_zero_starts_part_way():
+    rows = [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0]]
+    t, q = timed_knots(rows, max_turn_rate_radps=1.0, lead_s=0.05)
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    np.testing.assert_allclose(position_at(t, q, [0.95, 1.95])[:2].T, [[1.0, 0.0], [2.0, 0.0]],
+                               atol=1e-12)
+
+
+def test_a_timed_path_that_never_moves_faces_zero_and_stands():
+    t, q = timed_knots([[0.5, 2.0, 3.0], [1.5, 2.0, 3.0]], max_turn_rate_radps=1.0)
+    np.testing.assert_allclose(q.T, np.tile([2.0, 3.0, 0.0], (q.shape[1], 1)))
+    assert first_heading([0.0, 1.0], [[0.0, 0.0], [-0.5, 0.5]]) == pytest.approx(0.75 * math.pi)
+
+
+@pytest.mark.parametrize("rows, rate", [
+    ([[0.0, 0.0, 0.0]], 1.0),                                   # one sample
+    ([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]], 1.0),                  # times not increasing
+    ([[-1.0, 0.0, 0.0], [1.0, 1.0, 0.0]], 1.0),                 # before time zero
+    ([[0.0, 0.0], [1.0, 1.0]], 1.0),                            # not [t, x, y]
+    ([[0.0, 0.0, 0.0], [1.0, math.nan, 0.0]], 1.0),             # not finite
+    ([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]], 0.0),                  # no turning
+])
+def test_bad_timed_samples_raise(rows, rate):
+    with pytest.raises(ValueError):
+        timed_knots(rows, max_turn_rate_radps=rate)
+
+
+def test_path_knots_of_a_waypoint_path_are_walk_knots_whatever_the_lead():
+    path = PathSpec(waypoints_m=[[0.0, 0.0], [3.0, 0.0], [3.0, -2.0]], speed_mps=1.1,
+                    start_time_s=0.4, turn_time_s=0.5)
+    t1, q1 = path_knots(path, lead_s=0.01)
+    t2, q2 = walk_knots(path.waypoints_m, speed_mps=1.1, start_time_s=0.4, turn_time_s=0.5)
+    np.testing.assert_array_equal(t1, t2)
+    np.testing.assert_array_equal(q1, q2)
+    timed = PathSpec(samples_txy=[[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]], max_turn_rate_degps=90.0)
+    t3, q3 = path_knots(timed, lead_s=0.01)
+    t4, q4 = timed_knots(timed.samples_txy, max_turn_rate_radps=math.pi / 2, lead_s=0.01)
+    np.testing.assert_array_equal(t3, t4)
+    np.testing.assert_array_equal(q3, q4)
