@@ -22,6 +22,8 @@ SUBCOMMANDS = {
     "diagram": ("diagrams.follow_graph", "draw the wired diagram of a scene as SVG"),
     "detect": ("diagrams.detect_command", "run a marker detector on image files"),
     "bench-detectors": ("diagrams.detector_bench", "the thesis's table 5.1 for each detector"),
+    "import-trajectories": ("diagrams.import_trajectories",
+                            "a follow scene from recorded pedestrian tracks (ETH/UCY)"),
     "teleop": ("diagrams.teleop", "drive the leader robot from the keyboard in Meshcat"),
     "sweep": ("diagrams.sweep", "many varied runs per scene and --set combination, on Ray"),
 }
