@@ -23,8 +23,9 @@ from follower.planning.vfh import VfhParams, scan_to_points, vfh_step
 from follower.planning.vfh_system import VfhPlanner
 from follower.sensors.lidar import LidarParams, Primitive, RayCaster, beam_angles, cast_scan
 from follower.sensors.lidar_system import Lidar2d
+from follower.world.robot_model import model_geometry
 
-LIDAR_MOUNT = (0.15, 0.0, 0.30)
+LIDAR_MOUNT = model_geometry().lidar_xyz_B_m  # the robot model's mount (yaw 0)
 
 # name, Drake shape, (x, y, z, yaw) in the world: the thesis park's furniture.
 PARK = [

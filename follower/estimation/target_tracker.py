@@ -81,7 +81,8 @@ class TrackerParams:
         offset_s: time of the first update [s]: one plant step after the detector's, so the
             tracker uses the frame of the same period rather than the one before (a period
             of latency).
-        camera_offset_m: (x, y) of the camera's optical centre in B [m].
+        camera_offset_m: (x, y) of the camera's optical centre in B [m]; the follow diagram
+            sets it from the robot model's ``camera_optical`` frame (a scene cannot).
         range_sigma_m: range noise floor [m] (1 sigma).
         range_sigma_coeff_per_m: quadratic range-noise coefficient [1/m]: adds
             ``coeff * range^2`` to the range sigma.
@@ -116,7 +117,7 @@ class TrackerParams:
 
     period_s: float = 0.1
     offset_s: float = 0.0
-    camera_offset_m: list[float] = field(default_factory=lambda: [0.12, 0.0])
+    camera_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
     range_sigma_m: float = 0.01
     range_sigma_coeff_per_m: float = 0.011
     bearing_sigma_rad: float = 0.005

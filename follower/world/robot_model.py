@@ -10,6 +10,7 @@ Frame ``B`` (:mod:`follower.conventions`): the chassis frame, midway between the
 centres on the ground, +x forward, +y left, +z up.
 """
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -134,3 +135,18 @@ def read_robot_geometry(plant, scene_graph, instance) -> RobotGeometry:
         lidar_yaw_B_rad=float(RollPitchYaw(X_BL.rotation()).yaw_angle()),
         footprint_radius_m=reach,
     )
+
+
+@functools.cache
+def model_geometry() -> RobotGeometry:
+    """:class:`RobotGeometry` of the robot model on its own (parsed once into a throwaway
+    plant), for code that has no plant of its own: benchmarks, the detector bench."""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    (instance,) = Parser(plant).AddModels(str(ROBOT_SDF))
+    plant.Finalize()
+    return read_robot_geometry(plant, scene_graph, instance)

@@ -179,7 +179,7 @@ def test_tracker_matches_filterpy_on_a_seeded_walk_with_dropouts():
 # -- occlusion, coasting, re-detection -----------------------------------------------------
 
 def test_two_second_occlusion_of_a_straight_walk_keeps_error_below_0_3_m():
-    dut = TrackManager()
+    dut = TrackManager(TrackerParams(camera_offset_m=[0.12, 0.0]))  # the robot's mast camera
     rng = np.random.default_rng(5)
     occluded = (3.0, 5.0)
 

@@ -63,7 +63,7 @@ def test_default_context_is_waiting_and_keeps_the_robot_still():
 
 
 def test_one_update_from_waiting_matches_the_closed_form():
-    params = TrackerParams()
+    params = TrackerParams(camera_offset_m=[0.12, 0.0])
     pose = np.array([0.5, -0.2, 0.4])
     r, phi = 2.0, 0.15
     dut, context = make(params, measurement=[1.0, r, phi, 0.0], pose=pose)
@@ -96,7 +96,7 @@ def test_one_update_from_waiting_matches_the_closed_form():
 
 
 def test_a_held_measurement_is_used_once_then_the_track_coasts():
-    params = TrackerParams()
+    params = TrackerParams(camera_offset_m=[0.12, 0.0])
     dut, context = make(params, measurement=[1.0, 2.0, 0.0, 0.0])
     simulator = Simulator(dut, context)
     simulator.AdvanceTo(0.05)  # the update at t = 0 has run
