@@ -107,7 +107,8 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
     estimate_channel = recording["tracker.estimate"]
     status = recording["tracker.status"]
     # From the first estimate that is not the WAITING placeholder (1 m ahead of the robot).
-    t_track = status.t[np.argmax(status["status"] > 0)] if np.any(status["status"] > 0) \
+    started = status["status"] != TrackStatus.WAITING
+    t_track = status.t[np.argmax(started)] if np.any(started) \
         else t0
     t_est = estimate_channel.t[estimate_channel.t >= max(t0, t_track)]
     estimate = estimate_channel.at(t_est)[:, :2]

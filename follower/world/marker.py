@@ -5,19 +5,7 @@ Only :func:`add_marker_visual` needs pydrake (imported inside it).
 
 from pathlib import Path
 
-# re-export until the upper layers switch
-from follower.markers import (  # noqa: F401
-    DEFAULT_MARKER_PIXELS,
-    MarkerSpec,
-    aruco_cells,
-    aruco_dictionary,
-    load_template,
-    marker_core_image,
-    marker_image,
-    printed_side_m,
-    quiet_zone_pixels,
-    write_marker_mesh,
-)
+from follower.markers import MarkerSpec, write_marker_mesh
 
 
 def add_marker_visual(plant, body, X_BM, spec: MarkerSpec, directory: Path, name: str):

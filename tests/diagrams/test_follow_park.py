@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 
 from diagrams.follow import run_scene
+from follower.conventions import TrackStatus
 from follower.evaluation.metrics import true_distance_bearing
 from follower.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 
-TRACKING = 1
+TRACKING = TrackStatus.TRACKING
 
 
 @pytest.fixture(scope="module")

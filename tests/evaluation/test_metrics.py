@@ -18,7 +18,7 @@ from follower.recording import Recording
 DT = 0.05
 N = 101  # 0 .. 5 s
 T = np.arange(N) * DT
-TRACKING, COASTING = 1, 2
+TRACKING, COASTING = TrackStatus.TRACKING, TrackStatus.COASTING
 
 DESIGN_KEYS = {
     "mean_distance_m", "rmse_distance_m", "mean_bearing_rad", "mean_abs_bearing_rad",
@@ -45,7 +45,7 @@ def make_recording(*, robot=None, marker=None, valid=None, status=None, estimate
     if valid is None:
         valid = np.ones(N)
     if status is None:
-        status = np.where(np.cumsum(valid) > 0, TRACKING, 0)
+        status = np.where(np.cumsum(valid) > 0, TRACKING, TrackStatus.WAITING)
     if estimate is None:
         estimate = np.c_[marker[:, :2], np.zeros((N, 2))]
     rec = Recording()
