@@ -23,8 +23,12 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# bench_sweep starts Ray: in a loopback-only network namespace where that works (DESIGN.md).
 bench: $(STAMP)
-	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; \
+	  if [ $$b = benchmarks/bench_sweep.py ] && unshare -n true 2>/dev/null; then \
+	    unshare -n sh -c "ip link set lo up && $(PY) $$b" || exit 1; \
+	  else $(PY) $$b || exit 1; fi; done
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check follower diagrams tests benchmarks
