@@ -26,6 +26,7 @@ SUBCOMMANDS = {
                             "a follow scene from recorded pedestrian tracks (ETH/UCY)"),
     "teleop": ("diagrams.teleop", "drive the leader robot from the keyboard in Meshcat"),
     "sweep": ("diagrams.sweep", "many varied runs per scene and --set combination, on Ray"),
+    "report": ("diagrams.report_command", "a run's, sweep's or bench's figures as PNG + report.md"),
 }
 
 

@@ -399,28 +399,11 @@ def table_markdown(results: dict) -> str:
 
 
 def plot(results: dict, path: Path) -> None:
-    import matplotlib
+    """Fig. 5.1's rate curves (:func:`follower.analysis.bench_figures.plot_detection_rates`)
+    as a PNG."""
+    from follower.analysis.bench_figures import plot_detection_rates
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
-    for name, r in results["detectors"].items():
-        ax1.plot(results["distances_m"], r["distance_rates"], marker="o", label=name)
-        ax2.plot(results["yaws_deg"], r["yaw_rates"], marker="o", label=name)
-    ax1.set_xlabel("distance [m]")
-    ax1.set_ylabel("detection rate")
-    ax1.set_title("marker facing the camera")
-    ax2.set_xlabel("marker yaw [deg]")
-    ax2.set_title(f"at {results['params']['yaw_sweep_distance_m']} m")
-    for ax in (ax1, ax2):
-        ax.axhline(0.95, color="grey", lw=0.5, ls="--")
-        ax.set_ylim(-0.05, 1.05)
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    plot_detection_rates(results).savefig(path, format="png", dpi=100)
 
 
 def run_bench(params: BenchParams, out_dir: Path, *, camera: CameraParams | None = None,
