@@ -1,0 +1,46 @@
+"""Fixtures of the analysis tests (inputs in analysis_inputs.py)."""
+
+from pathlib import Path
+
+import pytest
+from analysis_inputs import (
+    SET_KEY,
+    sweep_rows,
+    synthetic_meta,
+    synthetic_recording,
+    synthetic_scene,
+)
+
+from follower.analysis.run_data import RunData
+
+
+@pytest.fixture
+def synthetic_run(tmp_path) -> RunData:
+    metrics = {"mean_distance_m": 1.5, "mean_bearing_rad": 0.01, "mean_estimate_error_m": 0.2,
+               "odometry_error_m": 0.09}
+    return RunData(path=tmp_path, recording=synthetic_recording(), meta=synthetic_meta(),
+                   metrics=metrics, scene=synthetic_scene())
+
+
+@pytest.fixture(scope="session")
+def park_run_dir(tmp_path_factory):
+    """A real 2.5 s thesis_park run folder (``follower run --record``)."""
+    from diagrams.cli import main
+
+    out = tmp_path_factory.mktemp("park") / "run"
+    scene = Path(__file__).resolve().parents[2] / "scenes" / "thesis_park.yaml"
+    assert main(["run", str(scene), "--duration", "2.5", "--record", str(out),
+                 "--quiet"]) == 0
+    return out
+
+
+@pytest.fixture
+def sweep_dir(tmp_path):
+    from follower.sweep.table import write_runs_csv, write_summary
+
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    rows = sweep_rows()
+    write_runs_csv(folder / "runs.csv", rows, [SET_KEY])
+    write_summary(folder, rows, [SET_KEY])
+    return folder
