@@ -102,25 +102,29 @@ def _fmt(stat: dict, name: str) -> str:
 
 
 def summary_markdown(groups: list[dict]) -> str:
+    """One section per scene and ``--set`` combination: the success rate, then a row per
+    metric (:data:`SUMMARY_METRICS`) with its median, p95 and mean, each with its 95 %
+    interval (``-`` where n is too small for that side)."""
     lines = ["# Sweep summary", "",
-             "Per scene and `--set` combination: success rate (Wilson 95 % interval), and the "
-             "median and p95 of each metric with 95 % intervals (order statistics).", ""]
-    header = ["scene", "set", "n", "failed", "success"]
-    for key in SUMMARY_METRICS:
-        header += [f"{key} median", f"{key} p95"]
-    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+             "Success: Wilson 95 % interval. Median and p95: 95 % intervals from order "
+             "statistics; mean: bootstrap. All of them for every metric are in "
+             "`summary.json`.", ""]
     for g in groups:
+        combo = ", ".join(f"`{k}={v}`" for k, v in g["set"].items())
         rate = g["success_rate"]
         success = "-" if rate["value"] is None else \
             f"{100 * rate['value']:.0f} % [{100 * rate['ci95'][0]:.0f}, " \
             f"{100 * rate['ci95'][1]:.0f}]"
-        combo = ", ".join(f"{k}={v}" for k, v in g["set"].items()) or "-"
-        cells = [g["scene"], combo, str(g["n"]), str(g["failed"]), success]
+        lines += [f"## {g['scene']}{' ' + combo if combo else ''}", "",
+                  f"{g['n']} runs, {g['failed']} failed; success {success}", "",
+                  "| metric | median | p95 | mean |", "|---|---|---|---|"]
         for key in SUMMARY_METRICS:
-            stat = g["metrics"].get(key, {})
-            cells += [_fmt(stat, "median"), _fmt(stat, "p95")]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+            stat = g["metrics"].get(key)
+            if stat:
+                lines.append(f"| {key} | {_fmt(stat, 'median')} | {_fmt(stat, 'p95')} | "
+                             f"{_fmt(stat, 'mean')} |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def write_summary(directory: Path, rows: list[dict], set_keys) -> list[dict]:
