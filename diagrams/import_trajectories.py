@@ -74,7 +74,10 @@ def run(args) -> int:
     if args.out is None:
         sys.stdout.write(out_text)
     else:
-        write_text_atomic(args.out, out_text)
+        try:
+            write_text_atomic(args.out, out_text)
+        except OSError as error:
+            raise UserError(f"--out: cannot write {args.out}: {error.strerror}") from None
     print(f"follower import-trajectories: target ped_{args.target} "
           f"({len(scene.target.path.samples_txy)} samples), {len(scene.passers_by)} passers-by, "
           f"{scene.duration_s:g} s -> {args.out or 'standard output'}", file=sys.stderr)

@@ -117,3 +117,21 @@ def test_an_imported_synthetic_walk_runs_and_is_followed(tmp_path, capfd):
     assert abs(metrics["mean_distance_m"] - 1.0) < 0.4
     assert math.isfinite(metrics["mean_estimate_error_m"])
     assert metrics["mean_estimate_error_m"] < 0.2
+
+
+def test_the_meshcat_view_frames_timed_paths():
+    from diagrams.follow import frame_meshcat
+    from follower.scene import PathSpec, PersonSpec, RobotSpec, Scene
+
+    class FakeMeshcat:
+        def SetProperty(self, *args):
+            pass
+
+        def SetCameraPose(self, camera_in_world, target_in_world):
+            self.target = target_in_world
+
+    scene = Scene(robot=RobotSpec(start_xy_m=[0.0, 0.0]), passers_by=[PersonSpec(
+        name="p", path=PathSpec(samples_txy=[[0.0, 10.0, 4.0], [5.0, 20.0, 8.0]]))])
+    meshcat = FakeMeshcat()
+    frame_meshcat(meshcat, scene)
+    np.testing.assert_allclose(meshcat.target, [10.0, 4.0, 0.0])  # the middle of all points
