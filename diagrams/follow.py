@@ -52,7 +52,8 @@ def _log_follower(sim: Simulation, builder, stack, log_period_s: float) -> None:
     log("measurement", "detector.measurement", ("valid", "range_m", "bearing_rad", "stamp_s"))
     log("target_estimate", "tracker.estimate", ("x_m", "y_m", "vx_mps", "vy_mps"))
     log("track_status", "tracker.status", ("status",))
-    log("target_distance_bearing", "tracker.range_bearing", ("distance_m", "bearing_rad"))
+    log("update_source", "tracker.update_source", ("source",))
+    log("target_distance_bearing", "tracker.distance_bearing", ("distance_m", "bearing_rad"))
     log("steering", "planner.steering", ("direction_rad", "free_way", "speed_factor"))
     log("velocity_command", "controller.command", ("v_mps", "omega_radps"))
 
@@ -146,6 +147,16 @@ def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 
         out.visualizer = MeshcatVisualizer.AddToBuilder(
             builder, station_sys.GetOutputPort("query_object"), meshcat,
             MeshcatVisualizerParams(publish_period=visual_period_s))
+        if scene.follows():  # what the robot thinks, under /follower/ (live and in the replay)
+            from follower.visualization.overlays import MeshcatOverlays, overlay_settings
+
+            overlays = builder.AddNamedSystem("meshcat_overlays", MeshcatOverlays(
+                meshcat, overlay_settings(scene, geometry, station.lidar, stack.params,
+                                          visual_period_s)))
+            for k in range(overlays.num_input_ports()):
+                port = overlays.get_input_port(k)
+                source = stack_sys if stack_sys.HasOutputPort(port.get_name()) else station_sys
+                builder.Connect(source.GetOutputPort(port.get_name()), port)
     out.metrics.other_people = tuple(p.name for p in scene.passers_by)
     out.metrics.footprint_radius_m = geometry.footprint_radius_m
     r = scene.robot

@@ -3,6 +3,7 @@
 :func:`build_follower_stack` is the follower (SPEC §3-§5)::
 
     color_image -> MarkerDetector -> measurement -> TargetTracker -> target_estimate ----+
+    scan -> LidarPeopleDetector -> people (person candidates) -> TargetTracker
     wheel_angles -> Odometry -> pose_estimate (to the tracker, the planner, the controller)
     scan -> VfhPlanner (<- target_estimate) -> steering_direction, free_way, speed_factor
     TargetTracker + VfhPlanner -> FollowController -> velocity_command
@@ -14,7 +15,8 @@ Ports of the follower stack (layouts of :mod:`follower.conventions`): inputs
 ``color_image`` (``ImageRgba8U``), ``scan`` (ranges [m]), ``wheel_angles`` ([rad, rad]);
 outputs ``velocity_command`` ([m/s, rad/s]), ``pose_estimate`` ([m, m, rad] in W),
 ``measurement`` ([valid, m, rad, s]), ``target_estimate`` ([m, m, m/s, m/s] in W),
-``target_covariance`` (4x4 row-major), ``track_status`` ([status]),
+``target_covariance`` (4x4 row-major), ``track_status`` ([status]), ``update_source``
+([source]: 0 none, 1 marker, 2 lidar), ``people`` (the lidar's person candidates in B),
 ``target_distance_bearing`` ([m, rad]) and ``steering`` ([direction_rad, free_way,
 speed_factor]).
 
@@ -38,6 +40,7 @@ from follower.estimation.odometry import OdometryParams
 from follower.estimation.odometry_system import Odometry
 from follower.estimation.target_tracker import TrackerParams
 from follower.estimation.tracker_system import TargetTracker
+from follower.perception.lidar_people_system import LidarPeopleDetector
 from follower.perception.marker_detection import MarkerDetectorParams
 from follower.perception.marker_detector_system import MarkerDetector
 from follower.planning.vfh_system import VfhPlanner
@@ -133,6 +136,11 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     planner = builder.AddNamedSystem("vfh_planner", VfhPlanner(
         scene.follow.vfh, lidar, lidar_mount(geometry), offset_sec=params.planner_offset_s))
     builder.ExportInput(planner.GetInputPort("scan"), "scan")
+    people = builder.AddNamedSystem("lidar_people", LidarPeopleDetector(
+        scene.follow.lidar_people, lidar,
+        (geometry.lidar_xyz_B_m[0], geometry.lidar_xyz_B_m[1], geometry.lidar_yaw_B_rad)))
+    builder.ConnectInput("scan", people.GetInputPort("scan"))
+    builder.Connect(people.GetOutputPort("people"), tracker.GetInputPort("people"))
     builder.Connect(tracker.GetOutputPort("target_estimate"),
                     planner.GetInputPort("target_estimate"))
     builder.Connect(pose, planner.GetInputPort("pose_estimate"))
@@ -153,8 +161,9 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.ExportOutput(controller.GetOutputPort("velocity_command"), "velocity_command")
     builder.ExportOutput(pose, "pose_estimate")
     builder.ExportOutput(detector.GetOutputPort("measurement"), "measurement")
-    for name in ("target_estimate", "target_covariance", "track_status"):
+    for name in ("target_estimate", "target_covariance", "track_status", "update_source"):
         builder.ExportOutput(tracker.GetOutputPort(name), name)
+    builder.ExportOutput(people.GetOutputPort("people"), "people")
     builder.ExportOutput(tracker.GetOutputPort("target_distance_bearing"),
                          "target_distance_bearing")
     builder.ExportOutput(steering.get_output_port(), "steering")

@@ -87,6 +87,14 @@ class TrackStatus(enum.IntEnum):
     LOST = 3  #: coasted too long / too uncertain; re-acquire anywhere
 
 
+class UpdateSource(enum.IntEnum):
+    """What updated the target track at a step; ``track_update_source`` carries it."""
+
+    NONE = 0  #: nothing (predicted only)
+    MARKER = 1  #: the marker detector's measurement
+    LIDAR = 2  #: the lidar's person candidate near the prediction (marker unseen)
+
+
 def wrap_angle(angle):
     """Wraps an angle [rad] (scalar or array) to (-pi, pi]."""
     wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)

@@ -304,8 +304,8 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
                 block.validate()
             except ValueError as error:
                 fail(name, str(error))
-    for stage in ("camera", "detector", "tracker", "lidar", "vfh", "controller", "odometry",
-                  "drive"):
+    for stage in ("camera", "detector", "tracker", "lidar", "lidar_people", "vfh", "controller",
+                  "odometry", "drive"):
         try:
             getattr(scene.follow, stage).validate()
         except ValueError as error:

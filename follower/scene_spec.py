@@ -15,6 +15,7 @@ from follower.control.follow_controller import FollowParams
 from follower.estimation.odometry import INTEGRATION_METHODS
 from follower.estimation.target_tracker import TrackerParams
 from follower.markers import MarkerSpec
+from follower.perception.lidar_people import LidarPeopleParams
 from follower.perception.marker_detection import MarkerDetectorParams
 from follower.planning.vfh import VfhParams
 from follower.sensors.camera import CameraParams
@@ -252,6 +253,7 @@ class FollowSettings:
         detector: the marker detector (ArUco or correlation; rate, measurement formulas).
         tracker: the target tracker (Kalman filter and track management).
         lidar: the 2D laser rangefinder.
+        lidar_people: the person detector on the lidar's scan.
         vfh: the VFH+ obstacle-avoidance planner.
         controller: the two PIDs, feed-forward, braking and the search behaviour.
         odometry: the wheel odometry's integration and calibration.
@@ -262,6 +264,7 @@ class FollowSettings:
     detector: MarkerDetectorParams = field(default_factory=MarkerDetectorParams)
     tracker: TrackerParams = field(default_factory=TrackerParams)
     lidar: LidarParams = field(default_factory=LidarParams)
+    lidar_people: LidarPeopleParams = field(default_factory=LidarPeopleParams)
     vfh: VfhParams = field(default_factory=VfhParams)
     controller: FollowParams = field(default_factory=FollowParams)
     odometry: OdometrySettings = field(default_factory=OdometrySettings)

@@ -24,6 +24,15 @@ the output contract)::
                or time since last accepted > max_coast_time_s---------> LOST
     LOST     --any usable measurement (re-initialise at it)-----------> TRACKING
 
+A *measurement* there is the marker's, or, while the marker gives none accepted, a lidar
+person candidate (``people_W``): a live track (TRACKING or COASTING) whose last marker
+confirmation is at most ``max_lidar_only_s`` old is updated from the candidate near its
+prediction, when exactly one lies within ``lidar_ambiguity_radius_m`` and it passes the gate
+(with ``R = lidar_sigma_m^2 I``). Two candidates there (a passer-by beside the target) give
+no update, and the lidar never starts or re-acquires a track: identity comes only from the
+marker. Past ``max_lidar_only_s`` without the marker the track coasts and is lost as above.
+``TrackState.source`` says which sensor updated the track at each step (UpdateSource).
+
 While WAITING the estimate sits ``reference_distance_m`` straight ahead of the robot with
 zero velocity, so the controller sees zero distance error and zero bearing: a robot that has
 not seen the target yet stays put. When the track is lost, the estimate falls back to the
@@ -57,6 +66,7 @@ from follower.conventions import (
     MEAS_VALID,
     MEASUREMENT_SIZE,
     TrackStatus,  # defined in conventions; importable from here too
+    UpdateSource,
 )
 from follower.estimation import kalman
 from follower.estimation.target_geometry import (
@@ -113,6 +123,15 @@ class TrackerParams:
             again).
         reference_distance_m: where the estimate sits (straight ahead of the robot) before
             the first detection [m].
+        lidar_updates: while the marker is not seen, update a live track from the lidar's
+            person candidate near the prediction (:mod:`follower.perception.lidar_people`).
+        lidar_sigma_m: position noise of a lidar candidate [m] (1 sigma; it is the body's
+            surface, which can be a body radius off the marker when the person turns).
+        lidar_ambiguity_radius_m: a lidar update needs exactly one candidate this close to
+            the prediction [m]; two (a passer-by beside the target, a pillar) give none.
+        max_lidar_only_s: the lidar keeps the track up to this long [s] after the last
+            marker confirmation; then the track coasts and is lost (identity comes only from
+            the marker).
     """
 
     period_s: float = 0.1
@@ -130,6 +149,10 @@ class TrackerParams:
     max_coast_time_s: float = 3.0
     lost_extrapolation_s: float = 0.5
     reference_distance_m: float = 1.0
+    lidar_updates: bool = True
+    lidar_sigma_m: float = 0.1
+    lidar_ambiguity_radius_m: float = 0.8
+    max_lidar_only_s: float = 10.0
 
     def validate(self) -> None:
         """Raises ValueError naming the first bad field."""
@@ -143,9 +166,11 @@ class TrackerParams:
             "lost_position_sigma_m",
             "max_coast_time_s",
             "reference_distance_m",
+            "lidar_sigma_m",
+            "lidar_ambiguity_radius_m",
         )
         non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2", "gate_min_radius_m",
-                        "offset_s", "lost_extrapolation_s")
+                        "offset_s", "lost_extrapolation_s", "max_lidar_only_s")
         for name in positive + non_negative:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
@@ -190,17 +215,20 @@ class TrackState:
     pose: np.ndarray = field(default_factory=lambda: np.zeros(3))
     last_seen_state: np.ndarray = field(default_factory=lambda: np.zeros(4))
     """The filtered [x, y, vx, vy] right after the last accepted measurement."""
+    last_marker_s: float = -math.inf  # stamp of the last accepted marker measurement
+    source: UpdateSource = UpdateSource.NONE  # what updated the track at this step
 
     def bookkeeping(self) -> np.ndarray:
         """Timers and the stored pose as one vector (for a Drake discrete-state group).
 
-        11 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
-        vx, vy.
+        13 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
+        vx, vy; the last marker time; the update source.
         """
         return np.array(
             [self.filter_time_s, self.last_stamp_s, self.last_seen_s, self.pose_time_s,
              *np.asarray(self.pose, dtype=float),
-             *np.asarray(self.last_seen_state, dtype=float)]
+             *np.asarray(self.last_seen_state, dtype=float),
+             self.last_marker_s, float(self.source)]
         )
 
     @classmethod
@@ -218,6 +246,8 @@ class TrackState:
             pose_time_s=float(b[3]),
             pose=b[4:7].copy(),
             last_seen_state=b[7:11].copy(),
+            last_marker_s=float(b[11]),
+            source=UpdateSource(int(round(b[12]))),
         )
 
     def position_sigma_m(self) -> float:
@@ -283,11 +313,15 @@ class TrackManager:
         time_s: float,
         pose: Sequence[float],
         measurement: Sequence[float],
+        people_W=None,
     ) -> tuple[TrackState, StepReport]:
         """Advances the track to ``time_s`` using ``measurement`` (conventions layout).
 
-        ``pose`` is the robot pose ``[x, y, h]`` at ``time_s``. Returns a new state (the input
-        is not modified) and a report of what happened to the measurement.
+        ``pose`` is the robot pose ``[x, y, h]`` at ``time_s``. ``people_W`` (optional, (N, 2))
+        are the lidar's person candidates in ``W`` at ``time_s``: while the marker gives no
+        accepted measurement, a live track is updated from the one candidate near its
+        prediction (module docstring). Returns a new state (the input is not modified) and
+        a report of what happened to the measurement.
         """
         p = self.params
         s = dataclasses.replace(
@@ -305,6 +339,7 @@ class TrackManager:
             pose_now = s.pose.copy()
 
         report = StepReport("none")
+        s.source = UpdateSource.NONE
         z = None  # usable measurement: (stamp, world xy, R)
         m = np.asarray(measurement, dtype=float).ravel()
         if m.shape == (MEASUREMENT_SIZE,) and m[MEAS_VALID] > 0.5:
@@ -340,8 +375,10 @@ class TrackManager:
                 s.covariance[2:, 2:] = np.eye(2) * p.initial_velocity_sigma_mps**2
                 s.filter_time_s = t_meas
                 s.last_seen_s = t_meas
+                s.last_marker_s = t_meas
                 s.last_seen_state = s.mean.copy()
                 s.status = TrackStatus.TRACKING
+                s.source = UpdateSource.MARKER
                 report = StepReport("initialized")
                 self._predict_to(s, time_s)
             elif s.status == TrackStatus.WAITING:
@@ -361,12 +398,17 @@ class TrackManager:
                 if self.in_gate(y, d2):
                     s.mean, s.covariance = kalman.update(s.mean, s.covariance, xy, R)
                     s.last_seen_s = t_meas
+                    s.last_marker_s = t_meas
                     s.last_seen_state = s.mean.copy()
+                    s.source = UpdateSource.MARKER
                     accepted = True
                     report = StepReport("accepted", d2)
                 else:
                     report = StepReport("gated", d2)
             self._predict_to(s, time_s)
+            if not accepted and people_W is not None and p.lidar_updates and \
+                    time_s - s.last_marker_s <= p.max_lidar_only_s + _TIME_TOLERANCE_S:
+                accepted = self._lidar_update(s, np.asarray(people_W, dtype=float), time_s)
             if accepted:
                 s.status = TrackStatus.TRACKING
             elif (
@@ -408,6 +450,27 @@ class TrackManager:
         if float(np.hypot(innovation[0], innovation[1])) <= p.gate_min_radius_m:
             return True
         return mahalanobis_sq <= p.gate_mahalanobis_sq
+
+    def _lidar_update(self, s: TrackState, people_W: np.ndarray, time_s: float) -> bool:
+        """Updates ``s`` (predicted to ``time_s``) from the one lidar candidate near it."""
+        p = self.params
+        if people_W.size == 0:
+            return False
+        people_W = people_W.reshape(-1, 2)
+        people_W = people_W[np.all(np.isfinite(people_W), axis=1)]
+        near = people_W[np.linalg.norm(people_W - s.mean[:2], axis=1)
+                        <= p.lidar_ambiguity_radius_m]
+        if len(near) != 1:  # none, or ambiguous: identity comes from the marker only
+            return False
+        R = np.eye(2) * p.lidar_sigma_m**2
+        y, d2 = self.gate_distance(s, near[0], R)
+        if not self.in_gate(y, d2):
+            return False
+        s.mean, s.covariance = kalman.update(s.mean, s.covariance, near[0], R)
+        s.last_seen_s = time_s
+        s.last_seen_state = s.mean.copy()
+        s.source = UpdateSource.LIDAR
+        return True
 
     def _predict_to(self, s: TrackState, time_s: float) -> None:
         dt = time_s - s.filter_time_s

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from follower.conventions import MEASUREMENT_SIZE, POSE_SIZE
+from follower.conventions import MEASUREMENT_SIZE, POSE_SIZE, SCALAR_SIZE, rotation_2d
 from follower.estimation.target_tracker import TrackerParams, TrackManager, TrackState
+from follower.perception.lidar_people import PEOPLE_SIZE, unpack
 
 __all__ = ["TargetTracker", "TrackerParams"]
 
@@ -20,16 +21,21 @@ class TargetTracker(LeafSystem):
         input_ports:
         - measurement
         - pose_estimate
+        - people (optional)
         output_ports:
         - target_estimate
         - target_covariance
         - track_status
         - target_distance_bearing
+        - update_source
 
     Ports (layouts of :mod:`follower.conventions`):
 
     * ``measurement``: ``[valid, range_m, bearing_rad, stamp_s]`` from the marker detector.
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of ``B`` in ``W`` (odometry).
+    * ``people`` (optional): the lidar's person candidates in ``B``, ``[count, x_m, y_m,
+      width_m, ...]`` (:mod:`follower.perception.lidar_people`); converted into ``W`` with
+      the pose at the update. Unconnected: the marker alone updates the track.
     * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W``.
     * ``target_covariance``: the 4x4 covariance of ``target_estimate``, row-major (16)
       [m^2, m^2/s, m^2/s^2].
@@ -38,6 +44,8 @@ class TargetTracker(LeafSystem):
     * ``target_distance_bearing``: ``[distance_m, bearing_rad]`` for the controller: the
       forward distance ``d = |r| cos(phi)`` [m] and the bearing ``phi`` [rad] of eqs.
       3.20-3.21 (positive to the left), from the estimate and the pose at the last update.
+    * ``update_source``: ``[source]``, a :class:`~follower.conventions.UpdateSource` (0 none,
+      1 marker, 2 lidar): what updated the track at the last update.
 
     Args:
         params: :class:`~follower.estimation.target_tracker.TrackerParams` (defaults if None).
@@ -68,6 +76,7 @@ class TargetTracker(LeafSystem):
             "measurement", BasicVector(MEASUREMENT_SIZE))
         self._pose_estimate_input = self.DeclareVectorInputPort(
             "pose_estimate", BasicVector(POSE_SIZE))
+        self._people_input = self.DeclareVectorInputPort("people", BasicVector(PEOPLE_SIZE))
 
         self._mean_index = self.DeclareDiscreteState(initial.mean)
         self._covariance_index = self.DeclareDiscreteState(initial.covariance.ravel())
@@ -83,6 +92,11 @@ class TargetTracker(LeafSystem):
             "track_status", self._status_index)
         self._target_distance_bearing_output = self.DeclareStateOutputPort(
             "target_distance_bearing", self._distance_bearing_index)
+        self._update_source_output = self.DeclareVectorOutputPort(
+            "update_source", BasicVector(SCALAR_SIZE),
+            lambda context, out: out.SetFromVector(
+                [context.get_discrete_state(self._bookkeeping_index).value()[-1]]),
+            prerequisites_of_calc={self.discrete_state_ticket(self._bookkeeping_index)})
 
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._params.period_s, offset_sec=self._params.offset_s,
@@ -102,13 +116,22 @@ class TargetTracker(LeafSystem):
             context.get_discrete_state(self._bookkeeping_index).value(),
         )
 
+    def _people_W(self, context, pose) -> np.ndarray | None:
+        if not self._people_input.HasValue(context):
+            return None
+        people_B = unpack(self._people_input.Eval(context))[:, :2]
+        pose = np.asarray(pose, dtype=float)
+        return pose[:2] + people_B @ rotation_2d(float(pose[2])).T
+
     def _update(self, context, discrete_state):
         state = self.read_state(context)
+        pose = self._pose_estimate_input.Eval(context)
         new_state, _ = self._manager.step(
             state,
             time_s=context.get_time(),
-            pose=self._pose_estimate_input.Eval(context),
+            pose=pose,
             measurement=self._measurement_input.Eval(context),
+            people_W=self._people_W(context, pose),
         )
         discrete_state.get_mutable_vector(self._mean_index).SetFromVector(new_state.mean)
         discrete_state.get_mutable_vector(self._covariance_index).SetFromVector(

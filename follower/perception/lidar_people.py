@@ -1,0 +1,179 @@
+"""People in a planar laser scan (pure numpy): clusters whose size and shape fit a body.
+
+The marker says *who* the target is; the lidar says *where* a person is, every scan,
+whichever way they face. A scan is cut into clusters, each judged on its size and shape:
+
+1. **Points.** Beams with a return (``range < max_range_m``) become points in the robot frame
+   B through the mount ``(x_L, y_L, yaw_L)``.
+2. **Clusters.** Neighbouring beams (in beam order; a full circle wraps) belong to one
+   cluster while the gap between their points is at most
+   ``max(cluster_gap_m, gap_beams * r * dtheta)``: the second term lets a far surface, whose
+   returns are ``r dtheta`` apart, stay one cluster.
+3. **A body?** A cluster is a person candidate when it has at least ``min_points`` returns,
+   its width (the chord from its first to its last point) is within
+   ``[min_width_m, max_width_m]`` (a torso or a pair of legs seen at hip height is 0.2-0.6 m
+   wide; a wall or a table is wider, a table leg or a pole narrower), and it is not concave
+   towards the sensor: its middle point is no farther than ``max_concavity_m`` behind the
+   chord (a body is convex; the inside of a corner is not).
+4. **Where.** The candidate's *surface point* is the return nearest the middle of the arc
+   (what a follower behind the person sees: the back, where the marker is worn), its
+   *centre* that point moved half the width further along the beam.
+
+A simulated person is one cylinder (``radius_m``), so it is seen as one convex arc; on a real
+robot legs give two arcs a few centimetres apart, which step 2 joins when ``cluster_gap_m``
+exceeds the gap between the legs. Anything person-sized and convex (a pillar as thin as a
+person, a bin) is a candidate too: the tracker's gate and the marker decide identity.
+
+Layout of a candidates vector (:func:`pack`, the ``people`` port of
+:class:`~follower.perception.lidar_people_system.LidarPeopleDetector`): ``[count, x_0,
+y_0, w_0, x_1, y_1, w_1, ...]``: surface points (x, y) in B [m] and widths [m], nearest
+first, zero-padded to :data:`MAX_CANDIDATES`.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+MAX_CANDIDATES = 16
+CANDIDATE_FIELDS = 3  # x_m, y_m, width_m (in B)
+PEOPLE_SIZE = 1 + MAX_CANDIDATES * CANDIDATE_FIELDS
+
+
+@dataclass(kw_only=True)
+class LidarPeopleParams:
+    """Parameters of the lidar person detector.
+
+    Attributes:
+        cluster_gap_m: neighbouring returns closer than this are one cluster [m].
+        gap_beams: ... or closer than this many beam spacings at their range [1].
+        min_points: fewest returns of a candidate [1] (a person 6 m away is 3-4 returns
+            wide at 1 degree per beam).
+        min_width_m: narrowest candidate [m].
+        max_width_m: widest candidate [m].
+        max_concavity_m: how far the middle of a cluster may lie behind its chord [m].
+    """
+
+    cluster_gap_m: float = 0.12
+    gap_beams: float = 2.5
+    min_points: int = 3
+    min_width_m: float = 0.15
+    max_width_m: float = 0.65
+    max_concavity_m: float = 0.03
+
+    def validate(self) -> None:
+        for name in ("cluster_gap_m", "gap_beams", "min_width_m", "max_width_m",
+                     "max_concavity_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"LidarPeopleParams.{name} must be >= 0, got {value}")
+        if not (int(self.min_points) == self.min_points and 1 <= self.min_points <= 100):
+            raise ValueError(f"LidarPeopleParams.min_points must be in [1, 100], got "
+                             f"{self.min_points}")
+        if not self.min_width_m < self.max_width_m:
+            raise ValueError("LidarPeopleParams.min_width_m must be < max_width_m")
+
+
+@dataclass(frozen=True)
+class PersonCandidate:
+    """A person-like cluster: surface point and centre in B [m], width [m], returns [1]."""
+
+    surface_xy_m: tuple[float, float]
+    centre_xy_m: tuple[float, float]
+    width_m: float
+    points: int
+
+
+def scan_points_B(ranges, angles, max_range_m: float,
+                  mount_xy_yaw=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """(points (N, 2) in B, a mask (N,) of the beams with a return)."""
+    ranges = np.asarray(ranges, dtype=float)
+    hit = np.isfinite(ranges) & (ranges < max_range_m)
+    x_l, y_l, yaw = mount_xy_yaw
+    a = np.asarray(angles, dtype=float) + yaw
+    points = np.c_[x_l + ranges * np.cos(a), y_l + ranges * np.sin(a)]
+    return points, hit
+
+
+def clusters(ranges, angles, max_range_m: float, params: LidarPeopleParams,
+             mount_xy_yaw=(0.0, 0.0, 0.0), full_circle: bool = True) -> list[np.ndarray]:
+    """Beam-index arrays of the clusters of returns (step 2 of the module docstring)."""
+    points, hit = scan_points_B(ranges, angles, max_range_m, mount_xy_yaw)
+    n = len(points)
+    if n == 0 or not np.any(hit):
+        return []
+    dtheta = 2.0 * math.pi / n if full_circle else (
+        abs(float(angles[-1] - angles[0])) / max(n - 1, 1))
+    r = np.asarray(ranges, dtype=float)
+    nxt = np.roll(np.arange(n), -1)
+    gap = np.linalg.norm(points[nxt] - points, axis=1)
+    limit = np.maximum(params.cluster_gap_m,
+                       params.gap_beams * np.minimum(r, r[nxt]) * dtheta)
+    joined = hit & hit[nxt] & (gap <= limit)  # beam k joins beam k + 1
+    if not full_circle:
+        joined[-1] = False
+    out, current = [], []
+    start = int(np.flatnonzero(~joined)[0]) + 1 if not np.all(joined) else 0
+    for step in range(n):
+        k = (start + step) % n
+        if hit[k]:
+            current.append(k)
+        if not joined[k]:
+            if current:
+                out.append(np.array(current))
+            current = []
+    if current:
+        out.append(np.array(current))
+    return out
+
+
+def detect_people(ranges, angles, max_range_m: float, params: LidarPeopleParams,
+                  mount_xy_yaw=(0.0, 0.0, 0.0), full_circle: bool = True
+                  ) -> list[PersonCandidate]:
+    """The person candidates of one scan, nearest first (module docstring)."""
+    points, _ = scan_points_B(ranges, angles, max_range_m, mount_xy_yaw)
+    sensor = np.asarray(mount_xy_yaw[:2], dtype=float)
+    found = []
+    for idx in clusters(ranges, angles, max_range_m, params, mount_xy_yaw, full_circle):
+        if len(idx) < params.min_points:
+            continue
+        p = points[idx]
+        chord = p[-1] - p[0]
+        width = float(np.hypot(*chord))
+        if not params.min_width_m <= width <= params.max_width_m:
+            continue
+        middle = p[len(p) // 2]
+        # Signed depth of the middle point behind the chord, seen from the sensor.
+        normal = np.array([-chord[1], chord[0]]) / max(width, 1e-9)
+        if np.dot(normal, 0.5 * (p[0] + p[-1]) - sensor) < 0:
+            normal = -normal
+        behind = float(np.dot(middle - 0.5 * (p[0] + p[-1]), normal))
+        if behind > params.max_concavity_m:
+            continue
+        ray = middle - sensor
+        ray /= max(float(np.hypot(*ray)), 1e-9)
+        centre = middle + 0.5 * width * ray
+        found.append(PersonCandidate(surface_xy_m=(float(middle[0]), float(middle[1])),
+                                     centre_xy_m=(float(centre[0]), float(centre[1])),
+                                     width_m=width, points=int(len(idx))))
+    found.sort(key=lambda c: math.hypot(*c.surface_xy_m))
+    return found
+
+
+def pack(candidates: list[PersonCandidate]) -> np.ndarray:
+    """The port vector of :data:`PEOPLE_SIZE` (module docstring); extra ones are dropped."""
+    out = np.zeros(PEOPLE_SIZE)
+    kept = candidates[:MAX_CANDIDATES]
+    out[0] = len(kept)
+    for k, c in enumerate(kept):
+        out[1 + CANDIDATE_FIELDS * k: 1 + CANDIDATE_FIELDS * (k + 1)] = [
+            *c.surface_xy_m, c.width_m]
+    return out
+
+
+def unpack(vector) -> np.ndarray:
+    """(count, 3) array of [x_m, y_m, width_m] in B from a port vector."""
+    v = np.asarray(vector, dtype=float).ravel()
+    count = int(round(v[0])) if len(v) == PEOPLE_SIZE and math.isfinite(v[0]) else 0
+    count = min(max(count, 0), MAX_CANDIDATES)
+    return v[1:1 + CANDIDATE_FIELDS * count].reshape(count, CANDIDATE_FIELDS)
