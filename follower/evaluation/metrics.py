@@ -48,8 +48,10 @@ def true_distance_bearing(recording: Recording, t: np.ndarray,
 
 
 FOLLOW_KEYS = ("mean_distance_m", "rmse_distance_m", "mean_bearing_rad", "mean_abs_bearing_rad",
-               "mean_estimate_error_m", "target_visible_fraction", "losses", "max_loss_s",
-               "reacquired")
+               "mean_estimate_error_m", "target_visible_fraction", "tracked_fraction", "losses",
+               "max_loss_s", "reacquired")
+TRACKED_WITHIN_M = 0.3
+"""``tracked_fraction`` counts a step when the live track's estimate is this close [m]."""
 WORLD_KEYS = ("odometry_error_m", "collisions", "min_clearance_m")
 RUN_KEYS = ("sim_time_s", "wall_time_s", "real_time_factor")
 METRIC_KEYS = FOLLOW_KEYS + WORLD_KEYS + BENCHMARK_KEYS + RUN_KEYS
@@ -82,6 +84,9 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
     * ``mean_estimate_error_m``: tracker estimate vs the true marker position at the time
       the estimate refers to (its update; give ``tracker_period_s`` / ``tracker_offset_s``);
     * ``target_visible_fraction``: detected frames / frames;
+    * ``tracked_fraction``: share of the tracker's samples with the track alive (tracking or
+      coasting, from the marker or the lidar) and its estimate within
+      :data:`TRACKED_WITHIN_M` of the true marker;
     * ``losses``: times the track went LOST; ``max_loss_s``: the longest time without a
       detection; ``reacquired``: every loss was followed by a new detection.
     """
@@ -114,7 +119,17 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
     estimate = estimate_channel.at(t_est)[:, :2]
     marker = recording["target.marker.pose_true"].at(
         _update_times(t_est, tracker_period_s, tracker_offset_s))[:, :2]
-    out["mean_estimate_error_m"] = float(np.mean(np.linalg.norm(estimate - marker, axis=1)))
+    errors = np.linalg.norm(estimate - marker, axis=1)
+    out["mean_estimate_error_m"] = float(np.mean(errors))
+    # Tracked: alive (from the marker or the lidar) and within 0.3 m of the truth, from the
+    # first detection on.
+    t_all = estimate_channel.t[estimate_channel.t >= t0]
+    alive = np.isin(status.at(t_all)[:, 0], [TrackStatus.TRACKING, TrackStatus.COASTING])
+    near = np.linalg.norm(estimate_channel.at(t_all)[:, :2] - recording[
+        "target.marker.pose_true"].at(_update_times(t_all, tracker_period_s,
+                                                    tracker_offset_s))[:, :2], axis=1)
+    out["tracked_fraction"] = float(np.mean(alive & (near <= TRACKED_WITHIN_M))) \
+        if len(t_all) else 0.0
     seen_times = t[seen]
     gaps = np.diff(np.r_[seen_times, t[-1]])
     out["max_loss_s"] = float(np.max(gaps)) if len(gaps) else 0.0

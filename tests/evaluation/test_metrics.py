@@ -23,7 +23,8 @@ TRACKING, COASTING = TrackStatus.TRACKING, TrackStatus.COASTING
 DESIGN_KEYS = {
     "mean_distance_m", "rmse_distance_m", "mean_bearing_rad", "mean_abs_bearing_rad",
     "mean_estimate_error_m", "odometry_error_m", "collisions", "min_clearance_m",
-    "target_visible_fraction", "losses", "max_loss_s", "reacquired", "sim_time_s",
+    "target_visible_fraction", "tracked_fraction", "losses", "max_loss_s", "reacquired",
+    "sim_time_s",
     "wall_time_s", "real_time_factor",
     # benchmark metrics (DESIGN.md; the sweep issue)
     "success", "time_in_follow_band_fraction", "other_person_intrusion_s", "identity_switches",
@@ -281,3 +282,18 @@ def test_compute_metrics_after_a_save_and_load_round_trip(tmp_path):
     loaded = Recording.load(rec.save(tmp_path / "recording.npz"))
     assert compute_metrics(loaded, sim_time_s=5.0, wall_time_s=2.0) == \
         compute_metrics(rec, sim_time_s=5.0, wall_time_s=2.0)
+
+
+def test_tracked_fraction_counts_a_live_track_within_0_3_m():
+    # A quarter of the time the estimate is 0.5 m off, another quarter the track is lost.
+    base = make_recording()
+    marker = base["target.marker.pose_true"].data
+    estimate = np.c_[marker[:, :2], np.zeros((N, 2))]
+    q = N // 4
+    estimate[:q, 1] += 0.5  # off by 0.5 m
+    estimate[q:2 * q, 1] += 0.2  # within 0.3 m: tracked
+    status = np.full(N, float(TRACKING))
+    status[2 * q:3 * q] = TrackStatus.LOST
+    status[3 * q:] = COASTING  # coasting counts as alive
+    m = follow_metrics(make_recording(estimate=estimate, status=status))
+    np.testing.assert_allclose(m["tracked_fraction"], (N - 2 * q) / N)
