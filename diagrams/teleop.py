@@ -20,6 +20,7 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.follow import FollowDiagram, build
@@ -98,6 +99,18 @@ def build_teleop(scene: Scene, *, asset_dir: Path, meshcat=None, buttons=None,
     return follow
 
 
+def frame_teleop(meshcat, scene: Scene, ahead_m: float = 2.5, back_m: float = 3.0,
+                 height_m: float = 3.0) -> None:
+    """Hides the grid and looks over the robot's shoulder at the ground ahead of the leader,
+    where it will be driven (the user can orbit and zoom from there)."""
+    yaw = math.radians(scene.robot.start_yaw_deg)
+    forward = np.array([math.cos(yaw), math.sin(yaw)])
+    target = np.asarray(scene.leader.start_xy_m, dtype=float) + ahead_m * forward
+    camera = np.asarray(scene.robot.start_xy_m, dtype=float) - back_m * forward
+    meshcat.SetProperty("/Grid", "visible", False)
+    meshcat.SetCameraPose(camera_in_world=[*camera, height_m], target_in_world=[*target, 0.0])
+
+
 def add_arguments(parser) -> None:
     parser.add_argument("scene", type=Path, nargs="?", default=DEFAULT_SCENE,
                         help="scene YAML file with a leader robot (default: "
@@ -131,11 +144,23 @@ def run(args) -> int:
     print(f"Meshcat: {meshcat.web_url()}", flush=True)
     print("Open it in a browser, click into the page (Open Controls lists the keys and the "
           "status), and drive the leader:\n" + controls_help(), flush=True)
+    built = []
+
+    def build_sim(asset_dir):
+        built.append(build_teleop(scene, asset_dir=asset_dir, meshcat=meshcat))
+        return built[-1]
+
+    def on_initialized():
+        frame_teleop(meshcat, scene)
+        if args.html is not None:
+            # simulate() records the replay without updating the live view (right for
+            # `follower run --html`); the person driving needs both. Meshcat keeps the
+            # frames recorded so far and only turns the live updates back on.
+            built[-1].visualizer.StartRecording(True)
+
     result = simulate_and_write(
-        scene, args.scene,
-        lambda asset_dir: build_teleop(scene, asset_dir=asset_dir, meshcat=meshcat),
-        duration_s=args.duration, record=args.record, html=args.html, meshcat=meshcat,
-        realtime_rate=1.0)
+        scene, args.scene, build_sim, duration_s=args.duration, record=args.record,
+        html=args.html, meshcat=meshcat, realtime_rate=1.0, on_initialized=on_initialized)
     if result is None:
         return 130
     if result.sim_time_s < args.duration - 1e-6:
