@@ -55,12 +55,13 @@ def _log_follower(sim: Simulation, builder, stack, log_period_s: float) -> None:
     log("update_source", "tracker.update_source", ("source",))
     log("target_distance_bearing", "tracker.distance_bearing", ("distance_m", "bearing_rad"))
     log("steering", "planner.steering", ("direction_rad", "free_way", "speed_factor"))
-    log("velocity_command", "controller.command", ("v_mps", "omega_radps"))
+    log("follow_command", "controller.command", ("v_mps", "omega_radps"))
+    log("safety_action", "safety.action", ("rule",))
 
 
 def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 0.05,
-          visual_period_s: float = 1.0 / 30.0, leader_stack: Stack | None = None
-          ) -> FollowDiagram:
+          visual_period_s: float = 1.0 / 30.0, leader_stack: Stack | None = None,
+          video_path: Path | None = None) -> FollowDiagram:
     """Builds the diagram of ``scene``.
 
     Args:
@@ -74,6 +75,8 @@ def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 
             ``<leader>.velocity_command`` and is recorded as ``<leader>.command``; each of
             its inputs is fed from the robot stack's output of the same name, else the
             station's, else left unconnected.
+        video_path: if given (and the robot follows), a RobotEyeVideo writes what the
+            detector saw there (``follower run --video``); ``close()`` it after the run.
     """
     if leader_stack is not None and scene.leader is None:
         raise ValueError(f"scene {scene.name}: a leader_stack needs a scene with a leader")
@@ -157,6 +160,15 @@ def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 
                 port = overlays.get_input_port(k)
                 source = stack_sys if stack_sys.HasOutputPort(port.get_name()) else station_sys
                 builder.Connect(source.GetOutputPort(port.get_name()), port)
+    if video_path is not None and scene.follows():  # the robot's eye: what the detector saw
+        from follower.visualization.robot_eye_video import RobotEyeVideo
+
+        video = builder.AddNamedSystem("robot_eye_video", RobotEyeVideo(
+            video_path, stack.params.detector, write_delay_s=1.5 * scene.time_step_s))
+        for k in range(video.num_input_ports()):
+            port = video.get_input_port(k)
+            source = stack_sys if stack_sys.HasOutputPort(port.get_name()) else station_sys
+            builder.Connect(source.GetOutputPort(port.get_name()), port)
     out.metrics.other_people = tuple(p.name for p in scene.passers_by)
     out.metrics.footprint_radius_m = geometry.footprint_radius_m
     r = scene.robot

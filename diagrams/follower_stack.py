@@ -13,7 +13,8 @@ the leader robot), with odometry when it is the robot's. Both are named Diagrams
 
 Ports of the follower stack (layouts of :mod:`follower.conventions`): inputs
 ``color_image`` (``ImageRgba8U``), ``scan`` (ranges [m]), ``wheel_angles`` ([rad, rad]);
-outputs ``velocity_command`` ([m/s, rad/s]), ``pose_estimate`` ([m, m, rad] in W),
+outputs ``velocity_command`` ([m/s, rad/s], after the safety layer), ``follow_command``
+(the follow law's, before it), ``safety_action`` ([rule]), ``pose_estimate`` ([m, m, rad] in W),
 ``measurement`` ([valid, m, rad, s]), ``target_estimate`` ([m, m, m/s, m/s] in W),
 ``target_covariance`` (4x4 row-major), ``track_status`` ([status]), ``update_source``
 ([source]: 0 none, 1 marker, 2 lidar), ``people`` (the lidar's person candidates in B),
@@ -35,6 +36,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from follower.control.follow_controller import FollowParams
 from follower.control.follow_controller_system import FollowController
+from follower.control.safety_system import SafetyLayer
 from follower.control.scripted_drive import drive_knots
 from follower.estimation.odometry import OdometryParams
 from follower.estimation.odometry_system import Odometry
@@ -136,9 +138,10 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     planner = builder.AddNamedSystem("vfh_planner", VfhPlanner(
         scene.follow.vfh, lidar, lidar_mount(geometry), offset_sec=params.planner_offset_s))
     builder.ExportInput(planner.GetInputPort("scan"), "scan")
+    people_mount = (geometry.lidar_xyz_B_m[0], geometry.lidar_xyz_B_m[1],
+                    geometry.lidar_yaw_B_rad)
     people = builder.AddNamedSystem("lidar_people", LidarPeopleDetector(
-        scene.follow.lidar_people, lidar,
-        (geometry.lidar_xyz_B_m[0], geometry.lidar_xyz_B_m[1], geometry.lidar_yaw_B_rad)))
+        scene.follow.lidar_people, lidar, people_mount))
     builder.ConnectInput("scan", people.GetInputPort("scan"))
     builder.Connect(people.GetOutputPort("people"), tracker.GetInputPort("people"))
     builder.Connect(tracker.GetOutputPort("target_estimate"),
@@ -158,7 +161,15 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     for k, name in enumerate(PLANNER_OUTPUTS):
         builder.Connect(planner.GetOutputPort(name), steering.get_input_port(k))
 
-    builder.ExportOutput(controller.GetOutputPort("velocity_command"), "velocity_command")
+    safety = builder.AddNamedSystem("safety_layer", SafetyLayer(
+        scene.follow.safety, lidar, people_mount, geometry.footprint_radius_m))
+    builder.Connect(controller.GetOutputPort("velocity_command"),
+                    safety.GetInputPort("velocity_command"))
+    builder.Connect(people.GetOutputPort("people"), safety.GetInputPort("people"))
+    builder.ConnectInput("scan", safety.GetInputPort("scan"))
+    builder.ExportOutput(safety.GetOutputPort("velocity_command"), "velocity_command")
+    builder.ExportOutput(controller.GetOutputPort("velocity_command"), "follow_command")
+    builder.ExportOutput(safety.GetOutputPort("safety_action"), "safety_action")
     builder.ExportOutput(pose, "pose_estimate")
     builder.ExportOutput(detector.GetOutputPort("measurement"), "measurement")
     for name in ("target_estimate", "target_covariance", "track_status", "update_source"):

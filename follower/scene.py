@@ -39,6 +39,15 @@ from follower.scene_spec import (  # noqa: F401  (re-exported: the scene's schem
     VariationSpec,
 )
 
+MAX_SCENE_BYTES = 2 * 1024 * 1024
+"""Largest scene file [bytes] (2 MiB: ~80 000 timed samples; a file this size loads in
+seconds, PyYAML reads ~1 MB/s)."""
+MAX_SCENE_NODES = 200_000
+"""Most YAML nodes a scene may have once its aliases and merge keys are expanded (what the
+loader builds; a "billion laughs" file is a few lines of aliases)."""
+MAX_SCENE_DEPTH = 32
+"""Deepest nesting of mappings and sequences (the schema's deepest field is 7 levels)."""
+
 
 def load_scene(path: str | Path) -> Scene:
     """Loads, checks and validates a scene file.
@@ -305,7 +314,7 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             except ValueError as error:
                 fail(name, str(error))
     for stage in ("camera", "detector", "tracker", "lidar", "lidar_people", "vfh", "controller",
-                  "odometry", "drive"):
+                  "safety", "odometry", "drive"):
         try:
             getattr(scene.follow, stage).validate()
         except ValueError as error:

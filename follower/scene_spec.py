@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 from follower.control.follow_controller import FollowParams
+from follower.control.safety import SafetyParams
 from follower.estimation.odometry import INTEGRATION_METHODS
 from follower.estimation.target_tracker import TrackerParams
 from follower.markers import MarkerSpec
@@ -256,6 +257,7 @@ class FollowSettings:
         lidar_people: the person detector on the lidar's scan.
         vfh: the VFH+ obstacle-avoidance planner.
         controller: the two PIDs, feed-forward, braking and the search behaviour.
+        safety: the safety layer after the follow law (people on the lidar).
         odometry: the wheel odometry's integration and calibration.
         drive: the drive's calibration.
     """
@@ -267,6 +269,7 @@ class FollowSettings:
     lidar_people: LidarPeopleParams = field(default_factory=LidarPeopleParams)
     vfh: VfhParams = field(default_factory=VfhParams)
     controller: FollowParams = field(default_factory=FollowParams)
+    safety: SafetyParams = field(default_factory=SafetyParams)
     odometry: OdometrySettings = field(default_factory=OdometrySettings)
     drive: DriveSettings = field(default_factory=DriveSettings)
 

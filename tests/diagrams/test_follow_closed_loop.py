@@ -31,7 +31,8 @@ def test_run_completes_with_every_follow_channel(leader_run):
     assert result.completed
     np.testing.assert_allclose(result.sim_time_s, DURATION_S)
     for name in ("detector.measurement", "tracker.estimate", "tracker.status",
-                 "tracker.distance_bearing", "tracker.update_source", "planner.steering", "controller.command",
+                 "tracker.distance_bearing", "tracker.update_source", "planner.steering",
+                 "controller.command", "safety.action",
                  "robot.pose_true", "robot.pose_odometry", "target.marker.pose_true",
                  "leader.pose_true", "robot.clearance"):
         channel = result.recording[name]
