@@ -8,6 +8,7 @@ nothing written), builds the follow diagram (:mod:`diagrams.follow`), runs it wi
 """
 
 import math
+import os
 import shutil
 import sys
 import tempfile
@@ -37,6 +38,8 @@ def add_arguments(parser) -> None:
                         help="write a self-contained Meshcat replay (HTML)")
     parser.add_argument("--meshcat", action="store_true",
                         help="live Meshcat view on localhost (prints the URL)")
+    parser.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+                        help="write what the robot's camera saw, detection drawn (MP4)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -106,6 +109,25 @@ def simulate_and_write(scene, scene_path: Path, build_sim, *, duration_s: float,
     return result
 
 
+def _check_video(path: Path | None, scene) -> Path | None:
+    """``--video``: an .mp4 file in a writable folder, for a robot that follows (UserError)."""
+    if path is None:
+        return None
+    if path.suffix.lower() != ".mp4":
+        raise UserError(f"--video: expected a .mp4 file name, got {path}")
+    if path.is_dir():
+        raise UserError(f"--video: {path} is a folder")
+    if not scene.follows():
+        raise UserError(f"--video: the robot of scene {scene.name} does not follow (it drives "
+                        "a script): there is no detector to watch")
+    folder = path.parent
+    while not folder.exists():  # the nearest existing folder must be writable
+        folder = folder.parent
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UserError(f"--video: cannot write into {folder}")
+    return path
+
+
 def run(args) -> int:
     scene = load_scene(args.scene)  # UserError on a bad scene: nothing written yet
     duration = scene.duration_s if args.duration is None else args.duration
@@ -116,17 +138,29 @@ def run(args) -> int:
             raise UserError(f"--seed: must be >= 0, got {args.seed}")
         scene.seed = args.seed
     check_output_paths(args.record, args.html)
+    video = _check_video(args.video, scene)
     meshcat = make_meshcat() if (args.meshcat or args.html) else None
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
-    result = simulate_and_write(
-        scene, args.scene, lambda asset_dir: build(scene, asset_dir=asset_dir, meshcat=meshcat),
-        duration_s=duration, record=args.record, html=args.html, meshcat=meshcat,
-        progress=not args.quiet)
+    built = []  # the diagram, to close its video
+
+    def build_sim(asset_dir):
+        built.append(build(scene, asset_dir=asset_dir, meshcat=meshcat, video_path=video))
+        return built[-1]
+
+    try:
+        result = simulate_and_write(scene, args.scene, build_sim, duration_s=duration,
+                                    record=args.record, html=args.html, meshcat=meshcat,
+                                    progress=not args.quiet)
+    finally:
+        frames = built[0].diagram.GetSubsystemByName("robot_eye_video").close() \
+            if video is not None and built else 0
     if result is None:
         return 130
     print_summary(scene.name, result)
     print_outputs(args.record, args.html)
+    if video is not None:
+        print(f"  video: {video} ({frames} frames)")
     if args.meshcat and sys.stdin.isatty():
         input("Meshcat is still serving; press Enter to quit. ")
     return 0
