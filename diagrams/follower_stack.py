@@ -45,6 +45,7 @@ from follower.estimation.tracker_system import TargetTracker
 from follower.perception.lidar_people_system import LidarPeopleDetector
 from follower.perception.marker_detection import MarkerDetectorParams
 from follower.perception.marker_detector_system import MarkerDetector
+from follower.planning.vfh import VfhParams
 from follower.planning.vfh_system import VfhPlanner
 from follower.scene_spec import Scene
 from follower.sensors.lidar import LidarParams
@@ -62,6 +63,7 @@ class StackParams:
     odometry: OdometryParams
     detector: MarkerDetectorParams
     tracker: TrackerParams
+    vfh: VfhParams
     planner_offset_s: float
     controller: FollowParams
 
@@ -96,8 +98,11 @@ def stack_params(scene: Scene, geometry: RobotGeometry, lidar: LidarParams) -> S
         planner_offset = min(step, 0.5 * lidar_period)
     controller = dataclasses.replace(settings.controller, period_s=frame_period,
                                      offset_s=tracker.offset_s + 2 * step)
+    # VFH+ enlarges obstacles by the robot's footprint, measured on its model.
+    vfh = dataclasses.replace(settings.vfh, robot_radius_m=geometry.footprint_radius_m)
     return StackParams(odometry=odometry_params(scene, geometry), detector=detector,
-                       tracker=tracker, planner_offset_s=planner_offset, controller=controller)
+                       tracker=tracker, vfh=vfh, planner_offset_s=planner_offset,
+                       controller=controller)
 
 
 @dataclass
@@ -136,7 +141,7 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.Connect(pose, tracker.GetInputPort("pose_estimate"))
 
     planner = builder.AddNamedSystem("vfh_planner", VfhPlanner(
-        scene.follow.vfh, lidar, lidar_mount(geometry), offset_sec=params.planner_offset_s))
+        params.vfh, lidar, lidar_mount(geometry), offset_sec=params.planner_offset_s))
     builder.ExportInput(planner.GetInputPort("scan"), "scan")
     people_mount = (geometry.lidar_xyz_B_m[0], geometry.lidar_xyz_B_m[1],
                     geometry.lidar_yaw_B_rad)

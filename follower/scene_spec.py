@@ -287,6 +287,7 @@ DERIVED_FIELDS = {
     "follow.controller.period_s": "the frame period, 1 / follow.detector.rate_hz",
     "follow.controller.offset_s": "three plant steps after follow.detector.offset_s",
     "follow.lidar.seed": "the scene's seed",
+    "follow.vfh.robot_radius_m": "the robot model's footprint (its collision shapes)",
 }
 """Stage parameters a scene may not set: dotted path -> what the diagram derives it from.
 A picture (``template_image``) marker is always found by correlation."""

@@ -64,7 +64,8 @@ class VfhParams:
         map_radius_m: r_map, radius of the active window around the robot [m].
         cell_size_m: side of a grid cell [m].
         sector_deg: alpha, sector width [deg]; 360 / alpha must be an integer.
-        robot_radius_m: r_rob, radius of the robot's footprint [m].
+        robot_radius_m: r_rob, radius of the robot's footprint [m]; the follow diagram sets it
+            from the robot model (a scene cannot).
         safety_distance_m: d_safety, extra clearance added to the robot radius [m].
         magnitude_a: a in m = c^2 (a - b d^2); b follows from a - b r_map^2 = 1 [1].
         certainty_max: cap on a cell's certainty (returns counted per cell) [1].
