@@ -35,6 +35,9 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVE
 
 SPEED_MPS = 0.75  # three "faster" presses of 0.25 m/s
 TURN_RADPS = 0.5  # two "turn left" presses of 0.25 rad/s
+DRIVING_WINDOW = (640, 480)  # [px]
+SCREENSHOT_WINDOW = (1000, 800)  # [px], the README's docs/teleop.png (1000 x 657 page)
+HOLD_S = 3.5  # wall time of each phase [s]
 MAX_DURATION_S = 120.0  # a cap well beyond the ~25 s the presses take (a loaded machine)
 
 
@@ -72,7 +75,7 @@ def open_browser():
     options = webdriver.ChromeOptions()
     options.binary_location = CHROMIUM
     for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage",
-                "--enable-unsafe-swiftshader", "--window-size=1000,800",
+                "--enable-unsafe-swiftshader", "--window-size={},{}".format(*DRIVING_WINDOW),
                 "--no-first-run", "--disable-extensions"):
         options.add_argument(arg)
     return webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
@@ -95,12 +98,16 @@ def wait_for(predicate, timeout_s: float, what: str):
     raise AssertionError(f"timed out waiting for {what}")
 
 
-def press(driver, key, times=1):
+def show(driver, line: str, timeout_s: float = 20.0) -> None:
+    """Waits until the page's panel shows ``line``."""
+    wait_for(lambda: line in panel_text(driver).splitlines(), timeout_s, f"{line!r} on the page")
+
+
+def press(driver, *keys):
+    """Real key presses (WebDriver input, in one round trip)."""
     from selenium.webdriver.common.action_chains import ActionChains
 
-    for _ in range(times):
-        ActionChains(driver).send_keys(key).perform()
-        time.sleep(0.05)
+    ActionChains(driver).send_keys(*keys).perform()
 
 
 def phase_times(command):
@@ -145,23 +152,27 @@ def test_keys_in_the_page_drive_the_leader_and_the_robot_follows(tmp_path):
                       "turn right [right arrow]", "stop [space]"):
             assert label in text
 
-        press(driver, Keys.ARROW_UP, 2)
-        press(driver, "w")
-        time.sleep(4.0)
-        press(driver, Keys.ARROW_LEFT)
-        press(driver, "a")
-        time.sleep(2.0)
+        # Each phase lasts HOLD_S of wall time from when the page shows the command reached
+        # (the page is refreshed from the simulation, which may run behind real time).
+        press(driver, Keys.ARROW_UP, Keys.ARROW_UP, "w")
+        show(driver, f"leader: +{SPEED_MPS:.2f} m/s, +0.00 rad/s")
+        time.sleep(HOLD_S)
+        press(driver, Keys.ARROW_LEFT, "a")
         # the page shows the leader's command and the follower's status while driving
-        wait_for(lambda: f"leader: +{SPEED_MPS:.2f} m/s, +{TURN_RADPS:.2f} rad/s"
-                 in panel_text(driver).splitlines(), 10, "the leader's command on the page")
+        show(driver, f"leader: +{SPEED_MPS:.2f} m/s, +{TURN_RADPS:.2f} rad/s")
         live = wait_for(lambda: next((x for x in panel_text(driver).splitlines()
                                       if x.startswith("follower: tracking, ")), None),
-                        10, "the follower's status on the page")
+                        20, "the follower's status on the page")
+        time.sleep(HOLD_S - 1.0)
+        # Rendering costs CPU (WebGL on SwiftShader) the real-time run needs: the window is
+        # small while driving and screenshot-sized only for the screenshot.
+        driver.set_window_size(*SCREENSHOT_WINDOW)
         time.sleep(1.0)
         driver.save_screenshot(str(tmp_path / "teleop.png"))
-        time.sleep(0.5)
+        driver.set_window_size(*DRIVING_WINDOW)
         press(driver, Keys.SPACE)
-        time.sleep(2.5)
+        show(driver, "leader: +0.00 m/s, +0.00 rad/s")
+        time.sleep(HOLD_S)
         press(driver, "q")
         assert proc.wait(timeout=60) == 0
     finally:
