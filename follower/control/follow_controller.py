@@ -16,9 +16,18 @@ flag and speed factor. With references d_ref = 1 m, phi_ref = 0::
 ``max(0, v_target . (cos h, sin h))``: a PID alone follows a walking person with a steady
 lag of v / Kp, or needs an integral that winds up and overshoots when the person stops.
 
-The speed is also capped by a braking curve, ``v <= sqrt(2 a_brake (e_d + margin))``: the
-camera, detector and tracker see a stop late, and a robot that cannot stop in time ends up
-too close. ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
+The speed is also capped by a braking curve: the camera, detector and tracker see a stop
+late, and a robot that cannot stop in time ends up too close. A target walking at ``v_t``
+cannot stop dead either: braking at ``a_t`` it still covers ``v_t^2 / (2 a_t)``. So the robot
+may be as fast as it can be and still stop ``margin`` inside the reference behind a target
+that brakes at ``a_t``::
+
+    v <= sqrt(2 a_brake (e_d + margin) + (a_brake / a_t) v_t^2)
+
+(``a_t = target_decel_mps2``; 0 drops the second term: the target may stop dead). Without
+the term, the cap alone makes the robot trail a 1.2 m/s walker by ~0.4 m.
+
+``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
 COASTING: follow the prediction, at most ``coast_catch_up_mps`` faster than the target's own
 speed (or at ``search_speed_mps``): a prediction drifts, and racing after it carries the
@@ -60,6 +69,8 @@ class FollowParams:
             which the robot can still stop ``braking_margin_m`` inside the reference distance
             when the target stops dead (0 disables the cap).
         braking_margin_m: how far inside the reference distance a stop may end.
+        target_decel_mps2: how hard the braking cap assumes the target can stop [m/s^2]
+            (a brisk human stop; 0: it may stop dead, and the cap ignores its speed).
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         fresh_geometry: compute d and phi from the tracker's estimate, extrapolated by
             ``lead_time_s`` along its velocity, and the current odometry pose (True), or use
@@ -87,6 +98,7 @@ class FollowParams:
     search_arrive_m: float = 0.5
     braking_decel_mps2: float = 1.2
     braking_margin_m: float = 0.2
+    target_decel_mps2: float = 1.5
     velocity_feedforward: bool = True
     fresh_geometry: bool = True
     lead_time_s: float = 0.0
@@ -102,7 +114,7 @@ class FollowParams:
                 raise ValueError(f"FollowParams.{name} must be > 0, got {value}")
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
-                     "search_arrive_m", "coast_catch_up_mps"):
+                     "search_arrive_m", "coast_catch_up_mps", "target_decel_mps2"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -187,9 +199,15 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
             else 0.0
         v_cap = min(v_cap, max(params.search_speed_mps, ff + params.coast_catch_up_mps))
     if params.braking_decel_mps2 > 0:
-        # Never faster than what can still stop short of (reference - margin).
+        # Never faster than what can still stop short of (reference - margin), behind a
+        # target that itself needs v_t^2 / (2 a_t) to stop.
+        a = params.braking_decel_mps2
         room = max(0.0, e_d + params.braking_margin_m)
-        v_cap = min(v_cap, math.sqrt(2.0 * params.braking_decel_mps2 * room))
+        target_stop = 0.0
+        if params.target_decel_mps2 > 0 and math.isfinite(target_forward_speed_mps) \
+                and not searching:
+            target_stop = max(0.0, target_forward_speed_mps) ** 2 / params.target_decel_mps2
+        v_cap = min(v_cap, math.sqrt(2.0 * a * room + a * target_stop))
     v = min(v_cap, max(-params.max_reverse_mps, wanted))
     # Anti-windup over everything after the PID: the integral grows by the scale's share of
     # its increment, and not at all while a cap clips the command in the direction the error

@@ -298,12 +298,13 @@ velocity_feedforward: false
 
 
 def follow_a_point_target(memory, *, target_m, robot_m, steps, target_speed_mps=0.0,
-                          speed_factor=1.0):
+                          speed_factor=1.0, params=P):
     """Kinematic loop on a line: the robot moves at the commanded v (the target ahead)."""
     for _ in range(steps):
         target_m += target_speed_mps * P.period_s
         d = target_m - robot_m
         v, _, memory = step(d=d, forward=target_speed_mps, speed_factor=speed_factor,
+                            params=params,
                             memory=memory, range_m=d)
         robot_m += v * P.period_s
     return memory, target_m, robot_m
@@ -323,13 +324,17 @@ def test_being_held_back_by_the_planner_does_not_wind_up_the_distance_integral()
 
 
 def test_standing_too_close_does_not_wind_up_the_distance_integral():
+    # The plain braking curve (it sets the distance the robot settles at behind a walker).
+    params = FollowParams(target_decel_mps2=0.0)
+
     def lag_after_walking_off(stand_s):
         memory, target, robot = follow_a_point_target(
-            FollowMemory(), target_m=0.8, robot_m=0.0, steps=round(stand_s / P.period_s))
+            FollowMemory(), target_m=0.8, robot_m=0.0, steps=round(stand_s / P.period_s),
+            params=params)
         assert robot == 0.0  # too close: it stands (no reverse)
         _, target, robot = follow_a_point_target(
             memory, target_m=target, robot_m=robot, steps=round(10.0 / P.period_s),
-            target_speed_mps=0.8)
+            target_speed_mps=0.8, params=params)
         return target - robot
 
     fresh = lag_after_walking_off(0.0)
@@ -341,8 +346,9 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
     # A target walking faster than the braking curve allows at the reference: the cap binds
     # for a long time with a positive error; the integral must not grow meanwhile.
     memory = FollowMemory()
+    stop_dead = FollowParams(target_decel_mps2=0.0)  # the cap ignores the target's speed
     for _ in range(600):  # 60 s
-        v, _, memory = step(d=1.1, phi=0.0, forward=1.2, memory=memory)
+        v, _, memory = step(d=1.1, phi=0.0, forward=1.2, memory=memory, params=stop_dead)
     cap = math.sqrt(2 * P.braking_decel_mps2 * (0.1 + P.braking_margin_m))
     np.testing.assert_allclose(v, cap)
     assert memory.distance_integral == 0.0
@@ -352,3 +358,17 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
     for _ in range(10):
         _, _, memory = step(d=1.1, phi=0.0, forward=1.2, memory=memory, params=free)
     assert memory.distance_integral > 0.0
+
+
+def test_the_braking_cap_leaves_room_for_the_target_s_own_stop():
+    """v <= sqrt(2 a (e_d + margin) + (a / a_t) v_t^2): a 2 m/s walker at 1.1 m."""
+    a, a_t = P.braking_decel_mps2, P.target_decel_mps2
+    v, _, _ = step(d=1.1, phi=0.0, forward=2.0)
+    np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
+                                            + a / a_t * 2.0**2))
+    # At the reference the robot may keep the pace of a walker (no cap-induced lag) ...
+    v, _, _ = step(d=1.0, phi=0.0, forward=1.2)
+    assert v >= 1.2 - 1e-9
+    # ... but not of a target that stopped: then the cap is the plain braking curve.
+    v, _, _ = step(d=0.9, phi=0.0, forward=0.0)
+    np.testing.assert_allclose(v, 0.0, atol=1e-12)
