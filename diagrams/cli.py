@@ -27,6 +27,8 @@ SUBCOMMANDS = {
     "teleop": ("diagrams.teleop", "drive the leader robot from the keyboard in Meshcat"),
     "sweep": ("diagrams.sweep", "many varied runs per scene and --set combination, on Ray"),
     "report": ("diagrams.report_command", "a run's, sweep's or bench's figures as PNG + report.md"),
+    "tune": ("diagrams.tune", "critical gain and period of a PID loop by simulation; "
+             "Ziegler-Nichols gains"),
 }
 
 

@@ -20,8 +20,9 @@ its own:
    A signal with fewer than two whole cycles of swings, or whose last swing ended more than
    ``settle_periods`` periods before the end of the record, has *settled* (decaying); one
    with NaN samples (the loop lost its measurement) is *lost* (not decaying).
-   The period is the mean time between alternate crossings of each swing's mid-level
-   (halfway between its peak and trough, interpolated between samples) in the window.
+   The period is the median time between alternate crossings of each swing's mid-level
+   (halfway between its peak and trough, interpolated between samples) in the window: the
+   median, so that a swing lost in noise does not lengthen it.
 
 2. :func:`find_critical_gain`: a bracket ``[K_low, K_high]`` with a decaying oscillation at
    ``K_low`` (settled, or ``rho < 1 - tolerance``) and a sustained one (sustained, growing
@@ -82,7 +83,7 @@ class Oscillation:
         verdict: ``"decaying"``, ``"sustained"``, ``"growing"``, ``"settled"`` or
             ``"lost"``.
         ratio_per_cycle: rho, the amplitude factor over one cycle (NaN if settled).
-        period_s: mean period of the window's cycles [s] (NaN if settled).
+        period_s: median period of the window's cycles [s] (NaN if settled).
         amplitude: the last half-swing (peak to trough over two) [signal units] (0 if none).
         cycles: whole cycles in the analysed window.
     """
@@ -162,9 +163,9 @@ def analyze_oscillation(t: Sequence[float], e: Sequence[float], *, delta: float,
                         settle_periods: float = 1.5) -> Oscillation:
     """Classifies the oscillation of ``e(t)`` over its last ``window_cycles`` cycles.
 
-    The period is the mean time between alternate crossings of the mid-level of each swing
-    (halfway between its peak and its trough), interpolated between samples, so it is not
-    quantised to the sample period.
+    The period is the median time between alternate crossings of the mid-level of each
+    swing (halfway between its peak and its trough), interpolated between samples, so it is
+    not quantised to the sample period, and a swing lost in noise does not lengthen it.
 
     Args:
         t: sample times [s], increasing.
@@ -192,7 +193,7 @@ def analyze_oscillation(t: Sequence[float], e: Sequence[float], *, delta: float,
     window = idx[-(n + 1):]
     crossings = np.array([_mid_crossing(t_arr, e_arr, i, j)
                           for i, j in zip(window[:-1], window[1:], strict=True)])
-    period = float(np.mean(crossings[2:] - crossings[:-2]))
+    period = float(np.median(crossings[2:] - crossings[:-2]))
     if t_arr[-1] - t_arr[idx[-1]] > settle_periods * period:
         return Oscillation(SETTLED, period_s=period, amplitude=float(h[-1]), cycles=n // 2)
     slope = float(np.polyfit(np.arange(n, dtype=float), np.log(h), 1)[0])
