@@ -44,7 +44,7 @@ MAX_DURATION_S = 120.0  # a cap well beyond the ~25 s the presses take (a loaded
 def start_teleop(tmp_path: Path):
     """The command in a subprocess; returns (process, Meshcat URL, stdout lines so far)."""
     exe = Path(sys.executable).with_name("follower")
-    err = open(tmp_path / "stderr.txt", "w")  # noqa: SIM115 (closed with the process)
+    err = open(tmp_path / "stderr.txt", "w")  # closed in the test, with the process
     proc = subprocess.Popen(
         [str(exe), "teleop", "--record", str(tmp_path / "run"), "--html",
          str(tmp_path / "replay.html"), "--duration", str(MAX_DURATION_S)],
