@@ -22,6 +22,8 @@ from pathlib import Path
 import yaml
 
 from follower.errors import UserError
+from follower.markers import load_template
+from follower.ranges import Range
 from follower.scene_spec import (  # noqa: F401  (re-exported: the scene's schema)
     DERIVED_FIELDS,
     DriveSegment,
@@ -52,6 +54,8 @@ MAX_SCENE_DEPTH = 32
 def load_scene(path: str | Path) -> Scene:
     """Loads, checks and validates a scene file.
 
+    A scene file is UTF-8 text (a byte-order mark is allowed) of at most
+    :data:`MAX_SCENE_BYTES`; an empty file is an error (``{}`` is the default scene).
     Relative ``template_image`` paths are resolved against the scene file's folder.
 
     Raises:
@@ -59,28 +63,52 @@ def load_scene(path: str | Path) -> Scene:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        with path.open("rb") as stream:
+            data = stream.read(MAX_SCENE_BYTES + 1)
     except OSError as error:
         raise UserError(f"{path}: cannot read scene file: {error.strerror}") from None
-    return load_scene_text(text, filename=str(path), base_dir=path.parent)
+    if len(data) > MAX_SCENE_BYTES:
+        raise UserError(f"{path}: the scene file is larger than {MAX_SCENE_BYTES} bytes")
+    return load_scene_text(decode_scene(data, str(path)), filename=str(path),
+                           base_dir=path.parent)
+
+
+def decode_scene(data: bytes, filename: str) -> str:
+    """The text of a scene file's bytes: UTF-8 (with or without a byte-order mark).
+
+    Raises:
+        UserError: binary data (a NUL byte), UTF-16/32, or bytes that are not UTF-8 (e.g.
+            Latin-1), naming the line of the first bad byte.
+    """
+    def line_of(offset: int) -> int:
+        return data[:offset].count(b"\n") + 1
+
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise UserError(f"{filename}:1: the scene file is UTF-16 or UTF-32 text: save it as "
+                        "UTF-8")
+    if b"\x00" in data:
+        line = line_of(data.index(b"\x00"))
+        raise UserError(f"{filename}:{line}: a binary file (NUL byte), not a YAML scene")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        bad = data[error.start]
+        raise UserError(f"{filename}:{line_of(error.start)}: not UTF-8 text (byte 0x{bad:02x}): "
+                        "save the scene as UTF-8") from None
 
 
 def load_scene_text(text: str, *, filename: str = "<scene>", base_dir: Path | None = None) -> Scene:
     """:func:`load_scene` on a string (``filename`` is used in messages)."""
     from pydrake.common.yaml import yaml_load_typed
 
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        raise UserError(f"{_where(filename, line)}: YAML syntax error: {problem}") from None
-    if root is None:  # an empty file is the default scene
-        text = "{}"
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    if len(text) > MAX_SCENE_BYTES:
+        raise UserError(f"{filename}: the scene is larger than {MAX_SCENE_BYTES} characters")
+    root = _compose(text, filename)
+    if root is None or isinstance(root, yaml.ScalarNode) and root.tag.endswith(":null") \
+            and not root.value:
+        raise UserError(f"{filename}: empty scene file (write `{{}}` for the default scene)")
     lines: dict[str, int] = {}
-    _check_node(root, Scene, "", filename, lines)
+    _check_node(root, Scene, "", filename, lines, set())
     try:
         scene = yaml_load_typed(schema=Scene, data=text)
     except ValueError as error:  # a dataclass's __post_init__ validation
@@ -92,6 +120,68 @@ def load_scene_text(text: str, *, filename: str = "<scene>", base_dir: Path | No
         scene.name = Path(filename).stem
     _validate(scene, filename, lines, base_dir)
     return scene
+
+
+class _LimitExceeded(Exception):
+    def __init__(self, mark, message: str):
+        super().__init__(message)
+        self.mark, self.message = mark, message
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's SafeLoader (what Drake's ``yaml_load_typed`` parses with) composing nodes
+    under :data:`MAX_SCENE_DEPTH` and :data:`MAX_SCENE_NODES`.
+
+    Each node counts once, and an alias counts as the whole subtree it names (a merge key
+    ``<<: *anchor`` too), so the count is the size of what the loader will build; the
+    sizes of anchored subtrees are remembered, so counting costs one pass over the text.
+    """
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+        self._expanded = 0
+        self._subtree_size: dict[int, int] = {}
+
+    def _count(self, nodes: int, mark) -> None:
+        self._expanded += nodes
+        if self._expanded > MAX_SCENE_NODES:
+            raise _LimitExceeded(mark, f"aliases expand the scene to more than "
+                                 f"{MAX_SCENE_NODES} YAML nodes")
+
+    def compose_node(self, parent, index):
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent):
+            node = self.anchors.get(event.anchor)
+            if node is not None:
+                self._count(self._subtree_size.get(id(node), 1), event.start_mark)
+            return super().compose_node(parent, index)
+        self._depth += 1
+        if self._depth > MAX_SCENE_DEPTH:
+            raise _LimitExceeded(event.start_mark, f"mappings and lists nested deeper than "
+                                 f"{MAX_SCENE_DEPTH} levels")
+        before = self._expanded
+        self._count(1, event.start_mark)
+        node = super().compose_node(parent, index)
+        self._depth -= 1
+        self._subtree_size[id(node)] = self._expanded - before
+        return node
+
+
+def _compose(text: str, filename: str):
+    """The YAML node graph of ``text`` (None for an empty document), within the limits."""
+    loader = _BoundedLoader(text)
+    try:
+        return loader.get_single_node()
+    except _LimitExceeded as error:
+        raise UserError(f"{_where(filename, error.mark.line + 1)}: {error.message}") from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise UserError(f"{_where(filename, line)}: YAML syntax error: {problem}") from None
+    finally:
+        loader.dispose()
 
 
 def _where(filename: str, line: int | None) -> str:
@@ -108,17 +198,62 @@ def _fail(filename: str, lines: dict[str, int], field_path: str, message: str) -
 
 
 _SCALARS = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}
+_CONSTRUCTOR = yaml.constructor.SafeConstructor()
+_STANDARD_TAG = "tag:yaml.org,2002:"
+MAX_INTEGER = 2**53
+"""Largest integer magnitude in a scene (exact as a float); each field has its own range."""
 
 
-def _check_node(node, schema, path: str, filename: str, lines: dict[str, int]) -> None:
-    """Checks a composed YAML node against a type from the schema; records field lines."""
+def drake_scalar(value, schema):
+    """``value`` (as PyYAML's SafeLoader reads a plain scalar) as Drake's
+    ``yaml_load_typed`` converts it into a field of type ``schema``, or None if Drake
+    rejects it (mirrors ``pydrake.common.yaml._convert_yaml_primitive_to_schema_type``).
+
+    So a scene accepts exactly what Drake accepts: besides YAML 1.1 numbers, strings that
+    Python's ``float()`` / ``int()`` read (``1e-2``, ``2.0e1``, ``'12.5'``: YAML 1.2 numbers),
+    whole floats into integers (``7.0``), and only ``true`` / ``false`` spelled out as strings
+    into booleans. Whether the number is finite and in range is checked afterwards.
+    """
+    kind = type(value)
+    if kind is schema:
+        return value
+    if kind is int and schema is float:
+        return float(value) if abs(value) <= MAX_INTEGER else None
+    if kind is float and schema is int:
+        return int(value) if value.is_integer() else None
+    if kind is str and schema in (float, int):
+        try:
+            return schema(value)
+        except ValueError:
+            return None
+    if kind is str and schema is bool:
+        return {"true": True, "false": False}.get(value)
+    return None
+
+
+def _check_node(node, schema, path: str, filename: str, lines: dict[str, int],
+                done: set) -> None:
+    """Checks a composed YAML node against a type from the schema; records field lines.
+
+    Every (node, schema) pair is checked once (``done``): an alias or a merge key naming a
+    node already checked costs nothing, so the work is linear in the file, however the
+    aliases nest. (Pairs under a derived field's parents also key on the path, whose
+    derived fields differ.)
+    """
     lines[path] = node.start_mark.line + 1
+    key = (id(node), schema, path if any(d.startswith(path) for d in DERIVED_FIELDS) else None)
+    if key in done:
+        return
+    done.add(key)
     origin = typing.get_origin(schema)
     if origin in (typing.Union, types.UnionType):
         options = [a for a in typing.get_args(schema) if a is not type(None)]
         if isinstance(node, yaml.ScalarNode) and node.tag.endswith(":null"):
             return
-        return _check_node(node, options[0], path, filename, lines)
+        return _check_node(node, options[0], path, filename, lines, done)
+    if not node.tag.startswith(_STANDARD_TAG):
+        _fail(filename, lines, path or "<top>", f"YAML tags such as {node.tag!r} are not used "
+              "in scenes")
     if dataclasses.is_dataclass(schema):
         if not isinstance(node, yaml.MappingNode):
             _fail(filename, lines, path or "<top>",
@@ -126,13 +261,15 @@ def _check_node(node, schema, path: str, filename: str, lines: dict[str, int]) -
         fields = {f.name: f for f in dataclasses.fields(schema)}
         hints = typing.get_type_hints(schema)
         for key_node, value_node in node.value:
-            key = key_node.value
             if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *anchor` (scene variants)
                 merged = value_node.value if isinstance(value_node, yaml.SequenceNode) \
                     else [value_node]
                 for m in merged:
-                    _check_node(m, schema, path, filename, lines)
+                    _check_node(m, schema, path, filename, lines, done)
                 continue
+            if not isinstance(key_node, yaml.ScalarNode):
+                _fail(filename, lines, path or "<top>", "a field name must be a plain word")
+            key = key_node.value
             child = f"{path}.{key}" if path else key
             lines[child] = key_node.start_mark.line + 1
             if key not in fields:
@@ -142,42 +279,162 @@ def _check_node(node, schema, path: str, filename: str, lines: dict[str, int]) -
             if child in DERIVED_FIELDS:
                 _fail(filename, lines, child, f"is not set in a scene: the diagram derives "
                       f"it from {DERIVED_FIELDS[child]}")
-            _check_node(value_node, hints[key], child, filename, lines)
+            _check_node(value_node, hints[key], child, filename, lines, done)
         return
     if origin is list:
         (item_type,) = typing.get_args(schema)
         if not isinstance(node, yaml.SequenceNode):
             _fail(filename, lines, path, "expected a list")
         for i, item in enumerate(node.value):
-            _check_node(item, item_type, f"{path}[{i}]", filename, lines)
+            _check_node(item, item_type, f"{path}[{i}]", filename, lines, done)
         return
     if schema in _SCALARS:
         if not isinstance(node, yaml.ScalarNode):
             _fail(filename, lines, path, f"expected {_SCALARS[schema]}")
-        value = yaml.safe_load(yaml.serialize(node))
-        ok = {
-            float: isinstance(value, (int, float)) and not isinstance(value, bool),
-            int: isinstance(value, int) and not isinstance(value, bool),
-            str: isinstance(value, str),
-            bool: isinstance(value, bool),
-        }[schema]
-        if not ok:
+        try:
+            value = _CONSTRUCTOR.construct_object(node)
+        except (yaml.YAMLError, ValueError, OverflowError):
+            value = None
+        converted = drake_scalar(value, schema) if value is not None else None
+        if converted is None:
             _fail(filename, lines, path, f"expected {_SCALARS[schema]}, got {node.value!r}")
+        if schema is int and abs(converted) > MAX_INTEGER:
+            _fail(filename, lines, path, f"{node.value} is out of range for an integer")
         return
     raise TypeError(f"scene schema type {schema!r} at {path} is not supported")
+
+
+SCENE_EXTENT_M = 1000.0
+"""Every position in a scene (starts, waypoints, samples, obstacles) lies within this of the
+scene origin in x and y [m]."""
+
+SCENE_RANGES = {
+    "seed": Range(0, 2**32 - 1, integer=True),
+    "duration_s": Range(0.0, 3600.0, open_low=True),
+    "time_step_s": Range(0.001, 0.02),
+}
+"""Ranges of the scene's own numbers; the stages' parameters have theirs in the
+``validate()`` of their params class (:mod:`follower.ranges`)."""
+
+ROBOT_RANGES = {
+    "start_yaw_deg": Range(-360.0, 360.0),
+    "max_speed_mps": Range(0.0, 10.0, open_low=True),
+    "max_omega_radps": Range(0.0, 20.0, open_low=True),
+    "max_accel_mps2": Range(0.0, 20.0, open_low=True),
+    "max_angular_accel_radps2": Range(0.0, 100.0, open_low=True),
+    "max_lateral_accel_mps2": Range(0.0, 20.0, open_low=True),
+    "wheel_damping_Nms": Range(0.0, 5000.0, open_low=True),
+}
+DRIVE_SEGMENT_RANGES = {
+    "duration_s": Range(0.0, 3600.0, open_low=True),
+    "v_mps": Range(-10.0, 10.0),
+    "omega_radps": Range(-20.0, 20.0),
+}
+PERSON_RANGES = {
+    "height_m": Range(0.5, 2.5),
+    "radius_m": Range(0.05, 1.0),
+}
+PATH_RANGES = {
+    "speed_mps": Range(0.0, PathSpec.HUMAN_MAX_SPEED_MPS, open_low=True),
+    "start_time_s": Range(0.0, 3600.0),
+    "turn_time_s": Range(0.0, 10.0),
+    "max_turn_rate_degps": Range(0.0, 3600.0, open_low=True),
+}
+MARKER_RANGES = {
+    "height_m": Range(0.0, 3.0, open_low=True),
+    "yaw_deg": Range(-90.0, 90.0),
+}
+MARKER_SPEC_RANGES = {
+    "size_m": Range(0.0, 1.0, open_low=True),
+    "quiet_zone_m": Range(0.0, 0.5),
+}
+OBSTACLE_RANGES = {
+    "size_m": Range(0.0, 100.0, open_low=True),
+    "z_m": Range(-100.0, 100.0),
+    "yaw_deg": Range(-360.0, 360.0),
+}
+NAN_MEANS_DEFAULT = ("z_m",)
+"""Fields whose NaN is a value (``ObstacleSpec.z_m``: resting on the ground)."""
+
+
+def _check_finite(obj, path: str, fail) -> None:
+    """Every float in the loaded scene is finite (NaN only where it means the default)."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        here = f"{path}.{f.name}" if path else f.name
+        if dataclasses.is_dataclass(value):
+            _check_finite(value, here, fail)
+        elif isinstance(value, float):
+            if not math.isfinite(value) and not (math.isnan(value)
+                                                 and f.name in NAN_MEANS_DEFAULT):
+                fail(here, f"must be a finite number, got {value}")
+        elif isinstance(value, list):
+            _check_finite_items(value, here, fail)
+
+
+def _check_finite_items(items: list, path: str, fail) -> None:
+    for i, item in enumerate(items):
+        if dataclasses.is_dataclass(item):
+            _check_finite(item, f"{path}[{i}]", fail)
+        elif isinstance(item, list):
+            _check_finite_items(item, f"{path}[{i}]", fail)
+        elif isinstance(item, float) and not math.isfinite(item):
+            fail(f"{path}[{i}]", f"must be a finite number, got {item}")
+
+
+def _box_reaches(half_x: float, half_y: float, yaw_rad: float, dx: float, dy: float) -> float:
+    """Distance from the point (dx, dy) to a box of half sides (half_x, half_y) at the
+    origin turned by ``yaw_rad`` (0 inside)."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    local_x, local_y = c * dx + s * dy, -s * dx + c * dy
+    return math.hypot(max(abs(local_x) - half_x, 0.0), max(abs(local_y) - half_y, 0.0))
+
+
+def obstacle_on_start(scene: Scene, ob: ObstacleSpec) -> bool:
+    """True if a solid obstacle overlaps the robot where it starts: its footprint (the
+    circle of the model's ``footprint_radius_m``) seen from above, up to the camera's
+    height (the mast's top)."""
+    from follower.world.robot_model import model_geometry
+
+    if not ob.solid:
+        return False
+    geometry = model_geometry()
+    radius, top = geometry.footprint_radius_m, geometry.camera_xyz_B_m[2]
+    half_height = (ob.size_m[2] / 2.0 if ob.shape == "box" else
+                   ob.size_m[1] / 2.0 if ob.shape == "cylinder" else ob.size_m[0])
+    z = ob.centre_z_m()
+    if z - half_height >= top or z + half_height <= 0.0:
+        return False
+    dx = scene.robot.start_xy_m[0] - ob.xy_m[0]
+    dy = scene.robot.start_xy_m[1] - ob.xy_m[1]
+    if ob.shape == "box":
+        gap = _box_reaches(ob.size_m[0] / 2.0, ob.size_m[1] / 2.0, math.radians(ob.yaw_deg),
+                           dx, dy)
+    else:
+        gap = math.hypot(dx, dy) - ob.size_m[0]
+    return gap < radius
 
 
 def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path | None) -> None:
     def fail(field_path: str, message: str) -> typing.NoReturn:
         _fail(filename, lines, field_path, message)
 
-    def positive(value: float, field_path: str) -> None:
-        if not (math.isfinite(value) and value > 0.0):
-            fail(field_path, f"must be a positive number, got {value}")
+    def ranges(obj, table: dict[str, Range], field_path: str) -> None:
+        for name, allowed in table.items():
+            value = getattr(obj, name)
+            here = f"{field_path}.{name}" if field_path else name
+            if name in NAN_MEANS_DEFAULT and isinstance(value, float) and math.isnan(value):
+                continue
+            for i, item in enumerate(value) if isinstance(value, list) else [(None, value)]:
+                if not allowed.contains(item):
+                    fail(here if i is None else f"{here}[{i}]", f"must be {allowed}, got {item}")
 
     def xy(value: list[float], field_path: str) -> None:
         if len(value) != 2 or not all(math.isfinite(v) for v in value):
             fail(field_path, f"expected [x, y] (2 finite numbers), got {value}")
+        if max(abs(v) for v in value) > SCENE_EXTENT_M:
+            fail(field_path, f"must lie within {SCENE_EXTENT_M:g} m of the scene origin in x "
+                 f"and y, got {value}")
 
     def rgba(value: list[float], field_path: str) -> None:
         if len(value) != 4 or not all(0.0 <= v <= 1.0 for v in value):
@@ -185,17 +442,15 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
 
     def drive(segments: list[DriveSegment], field_path: str) -> None:
         for i, seg in enumerate(segments):
-            positive(seg.duration_s, f"{field_path}[{i}].duration_s")
+            ranges(seg, DRIVE_SEGMENT_RANGES, f"{field_path}[{i}]")
 
     def marker(placement: MarkerPlacement, field_path: str) -> None:
         spec = placement.marker
         if placement.placement not in ("back", "chest"):
             fail(f"{field_path}.placement",
                  f"must be 'back' or 'chest', got {placement.placement!r}")
-        positive(placement.height_m, f"{field_path}.height_m")
-        if not (math.isfinite(placement.yaw_deg) and abs(placement.yaw_deg) <= 90.0):
-            fail(f"{field_path}.yaw_deg", f"must be in [-90, 90], got {placement.yaw_deg}")
-        positive(spec.size_m, f"{field_path}.marker.size_m")
+        ranges(placement, MARKER_RANGES, field_path)
+        ranges(spec, MARKER_SPEC_RANGES, f"{field_path}.marker")
         if spec.template_image:
             image_path = Path(spec.template_image)
             if not image_path.is_absolute() and base_dir is not None:
@@ -205,6 +460,10 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             spec.template_image = str(image_path.resolve())
         try:
             spec.validate()
+            if spec.template_image:  # readable, square, with contrast: what the run needs
+                from follower.perception.correlation import CorrelationDetector
+
+                CorrelationDetector(load_template(spec.template_image))
         except (ValueError, FileNotFoundError) as error:
             fail(f"{field_path}.marker", str(error))
 
@@ -227,8 +486,10 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
                 if len(row) != 3 or not all(math.isfinite(v) for v in row):
                     fail(f"{here}.samples_txy[{i}]",
                          f"expected [t_s, x_m, y_m] (3 finite numbers), got {row}")
-            if samples[0][0] < 0:
-                fail(f"{here}.samples_txy[0]", f"times must be >= 0, got {samples[0][0]}")
+                if not 0.0 <= row[0] <= SCENE_RANGES["duration_s"].high:
+                    fail(f"{here}.samples_txy[{i}]", f"times must be >= 0 and at most "
+                         f"{SCENE_RANGES['duration_s'].high:g} s, got {row[0]}")
+                xy(row[1:], f"{here}.samples_txy[{i}]")
             for i in range(1, len(samples)):
                 (t0, x0, y0), (t1, x1, y1) = samples[i - 1], samples[i]
                 if not t1 > t0:
@@ -239,7 +500,7 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
                     fail(f"{here}.samples_txy[{i}]",
                          f"{speed:.3g} m/s from the sample before is faster than a person "
                          f"walks (at most {PathSpec.HUMAN_MAX_SPEED_MPS:g} m/s)")
-            positive(path.max_turn_rate_degps, f"{here}.max_turn_rate_degps")
+            ranges(path, {"max_turn_rate_degps": PATH_RANGES["max_turn_rate_degps"]}, here)
         else:
             if path.max_turn_rate_degps != default.max_turn_rate_degps:
                 fail(f"{here}.max_turn_rate_degps",
@@ -250,25 +511,19 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
                 xy(w, f"{field_path}.path.waypoints_m[{i}]")
             if len({tuple(w) for w in p.path.waypoints_m}) < 2:
                 fail(f"{field_path}.path.waypoints_m", "a path needs at least 2 distinct points")
-            positive(p.path.speed_mps, f"{field_path}.path.speed_mps")
-            if p.path.start_time_s < 0 or p.path.turn_time_s < 0:
-                fail(f"{field_path}.path", "start_time_s and turn_time_s must be >= 0")
-        positive(p.height_m, f"{field_path}.height_m")
-        positive(p.radius_m, f"{field_path}.radius_m")
+            ranges(path, {k: v for k, v in PATH_RANGES.items() if k != "max_turn_rate_degps"},
+                   here)
+        ranges(p, PERSON_RANGES, field_path)
         rgba(p.shirt_rgba, f"{field_path}.shirt_rgba")
         if p.marker is not None:
             marker(p.marker, f"{field_path}.marker")
 
-    positive(scene.duration_s, "duration_s")
-    positive(scene.time_step_s, "time_step_s")
-    if scene.seed < 0:
-        fail("seed", f"must be >= 0, got {scene.seed}")
+    _check_finite(scene, "", fail)
+    ranges(scene, SCENE_RANGES, "")
     r = scene.robot
     xy(r.start_xy_m, "robot.start_xy_m")
+    ranges(r, ROBOT_RANGES, "robot")
     drive(r.drive, "robot.drive")
-    for name in ("max_speed_mps", "max_omega_radps", "max_accel_mps2",
-                 "max_angular_accel_radps2", "max_lateral_accel_mps2", "wheel_damping_Nms"):
-        positive(getattr(r, name), f"robot.{name}")
     names: set[str] = {"robot"}
 
     def unique(name: str, field_path: str) -> None:
@@ -289,6 +544,7 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
     if scene.leader is not None:
         unique(scene.leader.name, "leader.name")
         xy(scene.leader.start_xy_m, "leader.start_xy_m")
+        ranges(scene.leader, {"start_yaw_deg": ROBOT_RANGES["start_yaw_deg"]}, "leader")
         drive(scene.leader.drive, "leader.drive")
         marker(scene.leader.marker, "leader.marker")
     sizes = {"box": 3, "cylinder": 2, "sphere": 1}
@@ -300,9 +556,15 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
         if len(ob.size_m) != sizes[ob.shape]:
             fail(f"{here}.size_m", f"a {ob.shape} needs {sizes[ob.shape]} sizes, got {ob.size_m}")
         for j, s in enumerate(ob.size_m):
-            positive(s, f"{here}.size_m[{j}]")
+            if not s > 0.0:
+                fail(f"{here}.size_m[{j}]", f"must be a positive number, got {s}")
+        ranges(ob, OBSTACLE_RANGES, here)
         xy(ob.xy_m, f"{here}.xy_m")
         rgba(ob.rgba, f"{here}.rgba")
+        if obstacle_on_start(scene, ob):
+            fail(here, f"the solid {ob.shape} {ob.name!r} overlaps the robot's start at "
+                 f"{r.start_xy_m} (footprint radius "
+                 f"{_footprint_radius_m():.2f} m): move it, or make it foliage (solid: false)")
     if scene.follow.detector.rate_hz > 1.0 / scene.time_step_s / 4.0:
         fail("follow.detector.rate_hz", f"must be at most a quarter of the plant rate "
              f"({1.0 / scene.time_step_s / 4.0:g} Hz): detector, tracker, planner and "
@@ -319,6 +581,12 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             getattr(scene.follow, stage).validate()
         except ValueError as error:
             fail(f"follow.{stage}", str(error))
+
+
+def _footprint_radius_m() -> float:
+    from follower.world.robot_model import model_geometry
+
+    return model_geometry().footprint_radius_m
 
 
 def scene_to_yaml(scene: Scene) -> str:

@@ -334,19 +334,76 @@ class VariationSpec:
 
 @dataclass(kw_only=True)
 class FaultsSpec:
-    """Sensor faults injected into a run, drawn from the scene's seed.
+    """Sensor faults injected into a run, every draw from the scene's seed
+    (:mod:`follower.sensors.faults`; the station puts them between each sensor and its
+    port). All zero or empty (the default): no fault system is built and a run is exactly
+    the fault-free one.
 
     Attributes:
+        camera_blackouts_s: ``[[t0, t1], ...]``: the camera delivers no image from t0 to
+            t1 [s] (0 <= t0 < t1 <= 3600; at most 100 windows; a cable pulled, the lens
+            covered). Each missing frame reaches the detector as an all-black frame.
+        frame_drop_probability: each frame is independently lost with this probability
+            [0, 1] (a USB or network camera missing frames); a lost frame is black.
         image_noise_sigma: Gaussian noise added to every camera frame, in grey levels of
-            0-255 (0 = off).
+            0-255, [0, 100] (0 = off).
+        lidar_beam_dropout_probability: each beam of each scan independently returns
+            nothing (reads ``max_range_m``, like a beam on glass or black cloth) with this
+            probability [0, 1].
+        lidar_extra_noise_sigma_m: Gaussian range noise added to every return on top of the
+            lidar's own ``range_noise_std_m``, [0, 1] m; a return stays within
+            [0, max_range_m].
+        encoder_noise_rad: Gaussian noise on every wheel-angle reading (each wheel, each
+            reading independently, not accumulated), [0, 0.1] rad (a 4096-count encoder
+            quantises to 0.0015 rad).
+        wheel_slip_fraction: the wheels turn this fraction more than the ground they cover
+            (drive slip), so the odometry reads every wheel's travel this much long: the
+            encoders report ``(1 + f)`` times the wheel angle, [-0.5, 0.5] (negative: the
+            wheels skid and read short). A straight drive of length L then ends with an
+            odometry error of ``f L``.
     """
 
+    camera_blackouts_s: list[list[float]] = field(default_factory=list)
+    frame_drop_probability: float = 0.0
     image_noise_sigma: float = 0.0
+    lidar_beam_dropout_probability: float = 0.0
+    lidar_extra_noise_sigma_m: float = 0.0
+    encoder_noise_rad: float = 0.0
+    wheel_slip_fraction: float = 0.0
+
+    MAX_BLACKOUTS = 100
 
     def validate(self) -> None:
-        if not (math.isfinite(self.image_noise_sigma) and 0.0 <= self.image_noise_sigma <= 100.0):
-            raise ValueError(f"image_noise_sigma must be in [0, 100], got "
-                             f"{self.image_noise_sigma}")
+        from follower.ranges import Range, check_ranges
+
+        check_ranges(self, "FaultsSpec", {
+            "frame_drop_probability": Range(0.0, 1.0),
+            "image_noise_sigma": Range(0.0, 100.0),
+            "lidar_beam_dropout_probability": Range(0.0, 1.0),
+            "lidar_extra_noise_sigma_m": Range(0.0, 1.0),
+            "encoder_noise_rad": Range(0.0, 0.1),
+            "wheel_slip_fraction": Range(-0.5, 0.5),
+        })
+        if len(self.camera_blackouts_s) > self.MAX_BLACKOUTS:
+            raise ValueError(f"camera_blackouts_s: at most {self.MAX_BLACKOUTS} windows, got "
+                             f"{len(self.camera_blackouts_s)}")
+        for i, window in enumerate(self.camera_blackouts_s):
+            if not (len(window) == 2 and all(math.isfinite(t) for t in window)
+                    and 0.0 <= window[0] < window[1] <= 3600.0):
+                raise ValueError(f"camera_blackouts_s[{i}] must be [t0, t1] with 0 <= t0 < t1 "
+                                 f"<= 3600 s, got {window}")
+
+    def camera(self) -> bool:
+        """True if a camera fault is set (blackouts or frame drops; noise is apart)."""
+        return bool(self.camera_blackouts_s) or self.frame_drop_probability > 0.0
+
+    def lidar(self) -> bool:
+        """True if a lidar fault is set."""
+        return self.lidar_beam_dropout_probability > 0.0 or self.lidar_extra_noise_sigma_m > 0.0
+
+    def encoders(self) -> bool:
+        """True if an encoder fault is set."""
+        return self.encoder_noise_rad > 0.0 or self.wheel_slip_fraction != 0.0
 
 
 @dataclass(kw_only=True)

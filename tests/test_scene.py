@@ -134,7 +134,8 @@ def test_unknown_field_lists_the_known_ones():
     ("robot:\n  drive:\n    - {duration_s: -1}\n", "robot.drive[0].duration_s"),
     ("obstacles:\n  - {name: a, shape: cone}\n", "obstacles[0].shape"),
     ("obstacles:\n  - {name: a, shape: sphere, size_m: [1, 2]}\n", "obstacles[0].size_m"),
-    ("obstacles:\n  - {name: a}\n  - {name: a}\n", "obstacles[1].name"),
+    ("obstacles:\n  - {name: a, xy_m: [5, 5]}\n  - {name: a, xy_m: [7, 7]}\n",
+     "obstacles[1].name"),
     ("obstacles:\n  - {name: a, rgba: [1, 0, 0]}\n", "obstacles[0].rgba"),
     ("passers_by:\n  - name: p\n    radius_m: -1\n    path: {waypoints_m: [[0, 0], [1, 1]]}\n",
      "passers_by[0].radius_m"),
@@ -186,12 +187,6 @@ def test_yaml_merge_keys_make_variants():
     scene = load_scene_text("robot:\n  drive:\n    - &go {duration_s: 2.0, v_mps: 0.5}\n"
                             "    - <<: *go\n      v_mps: 0.7\n", filename="s.yaml")
     assert [s.v_mps for s in scene.robot.drive] == [0.5, 0.7]
-
-
-def test_empty_scene_file_is_the_default_scene(tmp_path):
-    path = tmp_path / "blank.yaml"
-    path.write_text("")
-    assert load_scene(path).robot == Scene().robot
 
 
 def test_path_with_repeated_point_is_a_one_point_path():

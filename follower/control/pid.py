@@ -41,6 +41,14 @@ class PidGains:
     anti_windup_ka: float = 0.0
 
     def validate(self, name: str = "PidGains") -> None:
+        """Raises ValueError naming the field. Ranges: ``kp``, ``ki``, ``kd`` [0, 1000],
+        ``dead_band`` [0, 10], ``output_limit`` (0, 100], ``anti_windup_ka`` [0, 1]."""
+        from follower.ranges import Range, check_ranges
+
+        check_ranges(self, name, {
+            "kp": Range(0.0, 1000.0), "ki": Range(0.0, 1000.0), "kd": Range(0.0, 1000.0),
+            "dead_band": Range(0.0, 10.0), "output_limit": Range(0.0, 100.0, open_low=True),
+        })
         for field in ("kp", "ki", "kd", "dead_band"):
             value = getattr(self, field)
             if not (math.isfinite(value) and value >= 0):

@@ -155,7 +155,39 @@ class TrackerParams:
     max_lidar_only_s: float = 10.0
 
     def validate(self) -> None:
-        """Raises ValueError naming the first bad field."""
+        """Raises ValueError naming the first bad field.
+
+        Ranges: ``period_s`` (0, 10], ``offset_s`` [0, 10], ``range_sigma_m`` (0, 10],
+        ``range_sigma_coeff_per_m`` [0, 1], ``bearing_sigma_rad`` (0, 1],
+        ``acceleration_sigma_mps2`` [0, 20], ``initial_velocity_sigma_mps`` (0, 20],
+        ``gate_mahalanobis_sq`` (0, 1e9] (1e9: no gate), ``gate_min_radius_m`` [0, 10],
+        ``gate_max_track_sigma_m`` (0, 10], ``lost_position_sigma_m`` (0, 100],
+        ``max_coast_time_s`` (0, 3600], ``lost_extrapolation_s`` [0, 60],
+        ``reference_distance_m`` (0, 10], ``camera_offset_m`` within 10 m,
+        ``lidar_sigma_m`` (0, 10], ``lidar_ambiguity_radius_m`` [0, 10],
+        ``max_lidar_only_s`` [0, 600].
+        """
+        from follower.ranges import Range, check_ranges
+
+        check_ranges(self, "TrackerParams", {
+            "period_s": Range(0.0, 10.0, open_low=True), "offset_s": Range(0.0, 10.0),
+            "range_sigma_m": Range(0.0, 10.0, open_low=True),
+            "range_sigma_coeff_per_m": Range(0.0, 1.0),
+            "bearing_sigma_rad": Range(0.0, 1.0, open_low=True),
+            "acceleration_sigma_mps2": Range(0.0, 20.0),
+            "initial_velocity_sigma_mps": Range(0.0, 20.0, open_low=True),
+            "gate_mahalanobis_sq": Range(0.0, 1e9, open_low=True),
+            "gate_min_radius_m": Range(0.0, 10.0),
+            "gate_max_track_sigma_m": Range(0.0, 10.0, open_low=True),
+            "lost_position_sigma_m": Range(0.0, 100.0, open_low=True),
+            "max_coast_time_s": Range(0.0, 3600.0, open_low=True),
+            "lost_extrapolation_s": Range(0.0, 60.0),
+            "reference_distance_m": Range(0.0, 10.0, open_low=True),
+            "camera_offset_m": Range(-10.0, 10.0),
+            "lidar_sigma_m": Range(0.0, 10.0, open_low=True),
+            "lidar_ambiguity_radius_m": Range(0.0, 10.0),
+            "max_lidar_only_s": Range(0.0, 600.0),
+        })
         positive = (
             "period_s",
             "range_sigma_m",

@@ -117,7 +117,30 @@ class ArucoParams:
     max_small_candidates: int = 12
 
     def validate(self) -> None:
+        """Raises ValueError naming the field. Ranges: ``min_perimeter_rate`` (0, 4),
+        ``small_below_px`` [0, 1000], ``cell_px`` 3-50, ``min_cell_contrast`` [0, 255],
+        the rates [0, 1], ``min_fit`` and ``min_fitted`` [-1, 1], the margins and
+        ``fit_give_up`` [0, 2], ``fit_candidates``, ``fit_ids``, ``fit_iterations`` 0-100,
+        ``fit_ring`` [0, 1], ``fit_min_cell_px`` [0, 100], ``max_small_candidates`` 0-1000;
+        ``small`` as :meth:`PreprocessParams.validate`."""
+        from follower.ranges import Range, check_ranges
+
         aruco_dictionary(self.dictionary)  # raises naming the field
+        check_ranges(self, "ArucoParams", {
+            "min_perimeter_rate": Range(0.0, 4.0, open_low=True),
+            "small_below_px": Range(0.0, 1000.0), "cell_px": Range(3, 50, integer=True),
+            "min_cell_contrast": Range(0.0, 255.0),
+            "max_border_errors_rate": Range(0.0, 1.0),
+            "error_correction_rate": Range(0.0, 1.0),
+            "min_marker_distance_rate": Range(0.0, 1.0),
+            "min_fit": Range(-1.0, 1.0), "min_fit_margin": Range(0.0, 2.0),
+            "fit_candidates": Range(0, 100, integer=True),
+            "fit_ids": Range(0, 100, integer=True),
+            "fit_iterations": Range(0, 100, integer=True), "fit_ring": Range(0.0, 1.0),
+            "min_fitted": Range(-1.0, 1.0), "min_fitted_margin": Range(0.0, 2.0),
+            "fit_give_up": Range(0.0, 2.0), "fit_min_cell_px": Range(0.0, 100.0),
+            "max_small_candidates": Range(0, 1000, integer=True),
+        })
         if self.corner_refinement not in ("subpix", "contour", "apriltag", "none"):
             raise ValueError("ArucoParams.corner_refinement must be subpix, contour, apriltag "
                              f"or none, got {self.corner_refinement!r}")

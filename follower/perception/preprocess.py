@@ -46,6 +46,19 @@ class PreprocessParams:
     upsample_factor: int = 4
 
     def validate(self) -> None:
+        """Raises ValueError naming the field. Ranges: ``block_px`` odd 3-255, ``offset``
+        [-255, 255], ``approx_fraction`` (0, 0.5), ``min_side_px`` (0, 1000],
+        ``max_side_fraction`` (0, 1], ``min_contour_points`` 0-10000,
+        ``upsample_below_px`` [0, 1000], ``upsample_factor`` 1-16."""
+        from follower.ranges import Range, check_ranges
+
+        check_ranges(self, "PreprocessParams", {
+            "block_px": Range(3, 255, integer=True), "offset": Range(-255.0, 255.0),
+            "min_side_px": Range(0.0, 1000.0, open_low=True),
+            "min_contour_points": Range(0, 10000, integer=True),
+            "upsample_below_px": Range(0.0, 1000.0),
+            "upsample_factor": Range(1, 16, integer=True),
+        })
         if int(self.block_px) != self.block_px or self.block_px < 3 or self.block_px % 2 == 0:
             raise ValueError(f"PreprocessParams.block_px must be an odd integer >= 3, "
                              f"got {self.block_px}")

@@ -77,11 +77,36 @@ class CameraParams:
     background_rgb: list[float] = field(default_factory=lambda: [0.8, 0.9, 1.0])
 
     def validate(self) -> None:
-        """Raises ValueError naming the field if a value is out of range."""
-        for name in ("width_px", "height_px"):
-            value = getattr(self, name)
-            if int(value) != value or value < 8:
-                raise ValueError(f"CameraParams.{name} must be an integer >= 8, got {value}")
+        """Raises ValueError naming the field if a value is out of range.
+
+        Ranges: ``width_px``, ``height_px`` 8-2048 (a 512 x 512 frame renders in ~10 ms),
+        ``horizontal_fov_deg`` [1, 170], ``rate_hz`` (0, 100], ``near_clip_m`` (0, 10],
+        ``far_clip_m`` (near_clip_m, 1000], ``ambient`` [0, 1], each light's ``intensity``
+        [0, 10], ``direction`` (not all zero) and ``position_m`` finite within 1000,
+        ``background_rgb`` 3 values in [0, 1].
+        """
+        from follower.ranges import Range, check_ranges
+
+        check_ranges(self, "CameraParams", {
+            "width_px": Range(8, 2048, integer=True),
+            "height_px": Range(8, 2048, integer=True),
+            "rate_hz": Range(0.0, 100.0, open_low=True),
+            "near_clip_m": Range(0.0, 10.0, open_low=True),
+            "far_clip_m": Range(0.0, 1000.0, open_low=True),
+            "background_rgb": Range(0.0, 1.0),
+        })
+        for i, light in enumerate(self.lights):
+            check_ranges(light, f"CameraParams.lights[{i}]", {
+                "intensity": Range(0.0, 10.0),
+                "direction": Range(-1000.0, 1000.0),
+                "position_m": Range(-1000.0, 1000.0),
+            })
+            if len(light.direction) != 3 or not any(light.direction):
+                raise ValueError(f"CameraParams.lights[{i}].direction must be 3 numbers, not "
+                                 f"all zero, got {light.direction}")
+            if len(light.position_m) != 3:
+                raise ValueError(f"CameraParams.lights[{i}].position_m must be 3 numbers, got "
+                                 f"{light.position_m}")
         if not 1.0 <= self.horizontal_fov_deg <= 170.0:
             raise ValueError(
                 "CameraParams.horizontal_fov_deg must be in [1, 170], "

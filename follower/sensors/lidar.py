@@ -82,10 +82,21 @@ class LidarParams:
     level_scan: bool = True
 
     def validate(self) -> None:
-        """Raises ValueError naming the first field that is out of range."""
-        if int(self.num_beams) != self.num_beams or self.num_beams < 1:
-            raise ValueError(f"LidarParams.num_beams must be a positive integer, got "
-                             f"{self.num_beams!r}")
+        """Raises ValueError naming the first field that is out of range.
+
+        Ranges: ``num_beams`` 1-3600 (0.1 degree steps round a full circle), ``fov_deg``
+        (0, 360], ``max_range_m`` (0, 100], ``min_range_m`` [0, max_range_m), ``rate_hz``
+        (0, 100], ``range_noise_std_m`` [0, 1], ``seed`` [0, 2**32).
+        """
+        from follower.ranges import Range, check_ranges
+
+        check_ranges(self, "LidarParams", {
+            "num_beams": Range(1, 3600, integer=True),
+            "max_range_m": Range(0.0, 100.0, open_low=True),
+            "rate_hz": Range(0.0, 100.0, open_low=True),
+            "range_noise_std_m": Range(0.0, 1.0),
+            "seed": Range(0, 2**32 - 1, integer=True),
+        })
         if not 0.0 < self.fov_deg <= 360.0:
             raise ValueError(f"LidarParams.fov_deg must be in (0, 360], got {self.fov_deg!r}")
         if self.fov_deg < 360.0 and self.num_beams < 2:
