@@ -3,6 +3,11 @@
 Runs a detector on image files and prints JSON: one entry per detection with the file,
 id (ArUco) or score (template), and the corners ``[[x, y]] x 4`` in the documented order
 (top-left, top-right, bottom-right, bottom-left of the printed marker).
+
+The template (correlation) detector works at a bounded resolution: a photo whose longer
+side exceeds ``--max-side`` (default 1600 px) is reduced to it first and the corners mapped
+back, so a 6000 x 4000 photo costs what a 1600 x 1067 one does (it took minutes at full
+size). ``--id`` must be an id of the dictionary.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import cv2
 import numpy as np
 
 from follower.errors import UserError
+from follower.perception.correlation import CorrelationDetector, CorrelationParams
 
 
 def add_arguments(parser) -> None:
@@ -22,9 +28,16 @@ def add_arguments(parser) -> None:
     group.add_argument("--aruco", metavar="DICT", help="ArUco/AprilTag dictionary, "
                        "e.g. DICT_4X4_50 or DICT_APRILTAG_36h11")
     group.add_argument("--template", metavar="FILE", help="square template picture")
-    parser.add_argument("--id", type=int, default=None, help="only this ArUco id")
+    parser.add_argument("--id", type=int, default=None,
+                        help="only this ArUco id (0 to the dictionary's size - 1)")
     parser.add_argument("--threshold", type=float, default=None,
                         help="correlation threshold (template only)")
+    default_side = CorrelationParams().max_image_side_px
+    parser.add_argument("--max-side", type=int, default=None, metavar="PX",
+                        help="template only: the working resolution; larger images are "
+                        f"reduced so that their longer side is PX (default {default_side}, "
+                        "which bounds the time per image; 0 = full size, slow on large "
+                        "photos); a marker should be >= 20 px wide after the reduction")
     parser.add_argument("--annotate", metavar="DIR", default=None,
                         help="write each image with the detections drawn into DIR, as "
                         "NNN_<name>_detections.png (NNN = the image's position in the "
@@ -33,14 +46,21 @@ def add_arguments(parser) -> None:
 
 
 def _detector(args):
-    from follower.markers import load_template
+    from follower.markers import aruco_dictionary, load_template
     from follower.perception.aruco import ArucoMarkerDetector, ArucoParams
-    from follower.perception.correlation import CorrelationDetector, CorrelationParams
 
     if args.aruco:
-        if args.threshold is not None:
-            raise UserError("--threshold: only valid with --template (the ArUco detector "
-                            "reads ids, it has no correlation threshold)")
+        for option, value in (("--threshold", args.threshold), ("--max-side", args.max_side)):
+            if value is not None:
+                raise UserError(f"{option}: only valid with --template (the ArUco detector "
+                                "reads ids at full resolution)")
+        try:
+            size = len(aruco_dictionary(args.aruco).bytesList)
+        except ValueError as error:
+            raise UserError(f"--aruco: {error}") from None
+        if args.id is not None and not 0 <= args.id < size:
+            raise UserError(f"--id: {args.id} is not an id of {args.aruco} (ids 0 to "
+                            f"{size - 1})")
         try:
             params = ArucoParams(dictionary=args.aruco,
                                  target_ids=[] if args.id is None else [args.id])
@@ -56,6 +76,13 @@ def _detector(args):
     params = CorrelationParams()
     if args.threshold is not None:
         params.threshold = float(args.threshold)
+    if args.max_side is not None:
+        params.max_image_side_px = int(args.max_side)
+    try:
+        params.validate()
+    except ValueError as error:
+        option = "--max-side" if "max_image_side_px" in str(error) else "--threshold"
+        raise UserError(f"{option}: {error}") from None
     try:
         return CorrelationDetector(template, params)
     except ValueError as error:
@@ -85,7 +112,11 @@ def run(args) -> int:
     images = []
     for name in args.images:
         path = Path(name)
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
+        if not path.exists():
+            raise UserError(f"{name}: no such file")
+        if not path.is_file():
+            raise UserError(f"{name}: not a file")
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if image is None:
             raise UserError(f"{name}: not a readable image")
         images.append((path, image))

@@ -66,6 +66,11 @@ class CorrelationParams:
         fit_ring: the fit also covers a ring this wide (in sides) around the square,
             predicted white (the printed marker's quiet zone); 0 for a picture whose
             surround is unknown.
+        max_image_side_px: the working resolution: a frame whose longer side exceeds this
+            is first reduced to it (area averaging) and the corners mapped back, so a
+            frame costs at most as much as one this size (~0.5 s for a textured 1600 x 1200
+            photo; a 6000 x 4000 photo took minutes at full size). A marker must then be
+            about 20 px wide at the working resolution (``fit_below_px``); 0 = full size.
     """
 
     threshold: float = 0.8
@@ -83,8 +88,29 @@ class CorrelationParams:
     fit_max_move_px: float = 2.0
     fit_min_score: float = 0.3
     refine_margin: float = 0.2
+    max_image_side_px: int = 1600
 
     def validate(self) -> None:
+        """Raises ValueError naming the field. Ranges: ``threshold``, ``fit_threshold``,
+        ``fit_min_score`` [-1, 1], ``template_px`` 4-256, ``max_detections`` 0-1000,
+        ``fit_below_px`` [0, 1000], ``fit_candidates`` and ``fit_iterations`` 0-100,
+        ``fit_rotations`` 1-4, ``fit_ring`` [0, 1], ``fit_max_move_px`` [0, 100],
+        ``refine_margin`` [0, 2], ``max_image_side_px`` 0 or 64-8192."""
+        from follower.ranges import Range, check_ranges
+
+        check_ranges(self, "CorrelationParams", {
+            "threshold": Range(-1.0, 1.0), "template_px": Range(4, 256, integer=True),
+            "max_detections": Range(0, 1000, integer=True), "fit_below_px": Range(0.0, 1000.0),
+            "fit_candidates": Range(0, 100, integer=True),
+            "fit_rotations": Range(1, 4, integer=True),
+            "fit_iterations": Range(0, 100, integer=True), "fit_ring": Range(0.0, 1.0),
+            "fit_threshold": Range(-1.0, 1.0), "fit_max_move_px": Range(0.0, 100.0),
+            "fit_min_score": Range(-1.0, 1.0), "refine_margin": Range(0.0, 2.0),
+            "max_image_side_px": Range(0, 8192, integer=True),
+        })
+        if 0 < self.max_image_side_px < 64:
+            raise ValueError("CorrelationParams.max_image_side_px must be 0 (full size) or "
+                             f">= 64, got {self.max_image_side_px}")
         if not -1.0 <= self.threshold <= 1.0:
             raise ValueError(f"CorrelationParams.threshold must be in [-1, 1], "
                              f"got {self.threshold}")
@@ -217,7 +243,7 @@ class CorrelationDetector:
     def detect(self, image: np.ndarray) -> DetectionResult:
         """Template matches in ``image`` (grey, BGR or RGBA), best first, with run time."""
         start = time.perf_counter()
-        gray = to_gray(image)
+        gray, scale_xy = self.working_image(to_gray(image))
         pre = self.params.preprocess
         fit = self.params.corner_fit
         # Corners are refined only for candidates whose contour corners already score
@@ -256,4 +282,19 @@ class CorrelationDetector:
         detections.sort(key=lambda d: -d.score)
         if self.params.max_detections > 0:
             detections = detections[: self.params.max_detections]
+        if scale_xy is not None:  # back to the frame's pixels (pixel centres at integers)
+            detections = [replace(d, corners=(np.asarray(d.corners, float) + 0.5) / scale_xy
+                                  - 0.5) for d in detections]
         return DetectionResult(detections=detections, time_s=time.perf_counter() - start)
+
+    def working_image(self, gray: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``gray`` reduced to the working resolution (``max_image_side_px``) and the
+        (x, y) scale applied, or ``gray`` and None if it is small enough."""
+        limit = int(self.params.max_image_side_px)
+        height, width = gray.shape[:2]
+        if limit <= 0 or max(height, width) <= limit:
+            return gray, None
+        factor = limit / max(height, width)
+        size = (max(1, round(width * factor)), max(1, round(height * factor)))
+        small = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
+        return small, np.array([size[0] / width, size[1] / height])
