@@ -10,7 +10,8 @@ and every variant seed ``S, S+1, ..., S+N-1``, the driver draws the variant
 are rewritten as runs finish, so Ctrl-C keeps every finished row.
 
 * Resumable: a run whose ``row.json`` exists is not run again; rerunning the same command on
-  the same DIR runs only what is missing (another command on that DIR is refused).
+  the same DIR runs only what is missing (another command on that DIR is refused);
+  ``--retry-failed`` runs the failed ones again too.
 * Fault-tolerant: a run that raises, or whose worker dies, becomes a row with ``error``
   set; the sweep goes on.
 * Bad arguments exit 2 with one line before any work starts.
@@ -59,6 +60,8 @@ def add_arguments(parser) -> None:
                         help="sweep folder (default out/sweep)")
     parser.add_argument("--record", action="store_true",
                         help="keep each run's recording.npz and meta.json")
+    parser.add_argument("--retry-failed", action="store_true",
+                        help="run again the runs whose row has an error (a crashed worker)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -201,8 +204,9 @@ def execute(runs: list[dict], directory: Path, args, set_keys) -> tuple[list[dic
     pending = []
     for run in runs:
         row_file = directory / "runs" / run["run_id"] / "row.json"
-        if row_file.is_file():
-            rows[run["run_id"]] = json.loads(row_file.read_text())
+        old = json.loads(row_file.read_text()) if row_file.is_file() else None
+        if old is not None and not (args.retry_failed and old.get("error")):
+            rows[run["run_id"]] = old
         else:
             pending.append(run)
 

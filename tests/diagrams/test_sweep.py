@@ -8,9 +8,12 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 import cv2
@@ -164,13 +167,24 @@ def _free_port() -> int:
 
 
 def test_a_sweep_against_a_running_one_machine_cluster(tmp_path):
+    """`ray start --head --block` in its own process group, stopped by signalling that group
+    (not `ray stop`, which would stop every Ray on the machine)."""
     ray = shutil.which("ray", path=str(Path(sys.executable).parent))
     port = _free_port()
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
-    subprocess.run([ray, "start", "--head", f"--port={port}", "--num-cpus=2",
-                    "--include-dashboard=false", "--disable-usage-stats"],
-                   check=True, capture_output=True, env=env, timeout=120)
+    # A short folder: Ray's socket paths must fit in 107 characters.
+    ray_dir = tempfile.mkdtemp(prefix="ray-", dir="/tmp")
+    head = subprocess.Popen([ray, "start", "--head", "--block", f"--port={port}",
+                             "--num-cpus=2", "--include-dashboard=false",
+                             "--disable-usage-stats", f"--temp-dir={ray_dir}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+                            start_new_session=True)
     try:
+        deadline = time.monotonic() + 150
+        while subprocess.run([ray, "status", f"--address=127.0.0.1:{port}"], env=env,
+                             capture_output=True).returncode != 0:
+            assert head.poll() is None and time.monotonic() < deadline, "no Ray head"
+            time.sleep(1.0)
         out = tmp_path / "c"
         code = main(["sweep", str(EMPTY), "--runs", "2", "--duration", "1.0",
                      "--address", f"127.0.0.1:{port}", "--out", str(out), "--quiet"])
@@ -178,4 +192,10 @@ def test_a_sweep_against_a_running_one_machine_cluster(tmp_path):
         rows = read_runs_csv(out / "runs.csv")
         assert len(rows) == 2 and all(r["error"] == "" for r in rows)
     finally:
-        subprocess.run([ray, "stop", "--force"], capture_output=True, env=env, timeout=120)
+        if head.poll() is None:
+            os.killpg(head.pid, signal.SIGTERM)
+            try:
+                head.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(head.pid, signal.SIGKILL)
+        shutil.rmtree(ray_dir, ignore_errors=True)
