@@ -151,7 +151,7 @@ def run(args) -> int:
     try:
         result = simulate_and_write(scene, args.scene, build_sim, duration_s=duration,
                                     record=args.record, html=args.html, meshcat=meshcat,
-                                    progress=not args.quiet)
+                                    progress=not args.quiet, live_view=args.meshcat)
     finally:
         frames = built[0].diagram.GetSubsystemByName("robot_eye_video").close() \
             if video is not None and built else 0

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pydrake.systems.analysis import Simulator, SimulatorStatus
 
 from follower.evaluation.metrics import compute_metrics
+from follower.interrupts import interruptible
 from follower.recording import Recording
 
 
@@ -121,6 +122,7 @@ class Progress:
 
 
 def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
+             live_view: bool = False,
              progress: bool = False, chunk_s: float = 0.5, realtime_rate: float = 0.0,
              on_initialized: Callable[[], None] | None = None,
              on_interrupt: Callable[[RunResult], None] | None = None) -> RunResult:
@@ -130,13 +132,19 @@ def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
         sim: the built diagram.
         duration_s: simulated time [s].
         record_html: record the visualizer's frames for a ``StaticHtml`` replay.
+        live_view: while recording, keep publishing to the live Meshcat page too (off, a
+            recording run sends nothing to the browser).
         progress: a progress bar on stderr (for runs longer than 3 s, on a terminal).
         chunk_s: simulated time between progress updates (and interrupt checks) [s].
         realtime_rate: 0 = as fast as possible; 1 = real time (teleoperation).
         on_initialized: called after ``Simulator.Initialize`` (e.g. to frame the Meshcat
             view, which the visualizer resets when it initializes).
         on_interrupt: called with the partial result before a KeyboardInterrupt or an error
-            is re-raised (e.g. to write what ran so far).
+            is re-raised (e.g. to write what ran so far). Under
+            :func:`follower.interrupts.signals_interrupt`, SIGTERM and SIGHUP interrupt the
+            run like Ctrl-C (:class:`follower.interrupts.Interrupted`, a KeyboardInterrupt),
+            and only while it simulates: a signal during the build waits for the first
+            step, one after the last step lets the outputs be written.
 
     A system that returns ``EventStatus.ReachedTermination`` (e.g. a Quit key) ends the run
     early; that run is complete (``completed`` True) at the time it ended.
@@ -148,7 +156,7 @@ def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
     simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
     if sim.visualizer is not None and record_html:
-        sim.visualizer.StartRecording(False)
+        sim.visualizer.StartRecording(live_view)
     bar = Progress(duration_s, progress and duration_s > 3.0)
     start = time.perf_counter()
     completed = False
@@ -157,13 +165,14 @@ def simulate(sim: Simulation, *, duration_s: float, record_html: bool = False,
     if on_initialized is not None:
         on_initialized()
     try:
-        t = 0.0
-        while t < duration_s - 1e-9:
-            t = min(duration_s, t + chunk_s)
-            status = simulator.AdvanceTo(t)
-            bar.update(context.get_time())
-            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                break
+        with interruptible():  # SIGTERM / SIGHUP too, under signals_interrupt
+            t = 0.0
+            while t < duration_s - 1e-9:
+                t = min(duration_s, t + chunk_s)
+                status = simulator.AdvanceTo(t)
+                bar.update(context.get_time())
+                if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                    break
         completed = True
     except KeyboardInterrupt as interrupt:
         error = interrupt
