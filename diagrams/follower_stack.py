@@ -40,7 +40,7 @@ from follower.control.safety_system import SafetyLayer
 from follower.control.scripted_drive import drive_knots
 from follower.estimation.odometry import OdometryParams
 from follower.estimation.odometry_system import Odometry
-from follower.estimation.target_tracker import TrackerParams
+from follower.estimation.tracker_params import TrackerParams
 from follower.estimation.tracker_system import TargetTracker
 from follower.perception.lidar_people_system import LidarPeopleDetector
 from follower.perception.marker_detection import MarkerDetectorParams

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from follower.control.follow_controller import FollowParams
 from follower.control.safety import SafetyParams
 from follower.estimation.odometry import INTEGRATION_METHODS
-from follower.estimation.target_tracker import TrackerParams
+from follower.estimation.tracker_params import TrackerParams
 from follower.markers import MarkerSpec
 from follower.perception.lidar_people import LidarPeopleParams
 from follower.perception.marker_detection import MarkerDetectorParams

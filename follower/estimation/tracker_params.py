@@ -1,0 +1,159 @@
+"""Parameters of the target tracker (:mod:`follower.estimation.target_tracker`).
+
+Pure module. (No ``from __future__ import annotations``: ``yaml_load_typed`` needs real
+types.)
+"""
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass(kw_only=True)
+class TrackerParams:
+    """Parameters of the target tracker (filter noise, gate and track management).
+
+    Range noise grows with range like the pinhole range of eq. 3.5 (``d = f X / x``, a pixel
+    error ``sigma_px`` on the side ``x`` gives ``sigma_d = d^2 sigma_px / (f X)``):
+    ``sigma_range = range_sigma_m + range_sigma_coeff_per_m * range^2``. The default
+    coefficient is ``0.5 px / (443 px * 0.10 m)`` for the standard 512 px, 60 deg camera.
+
+    Attributes:
+        period_s: update period [s] (the camera rate).
+        offset_s: time of the first update [s]: one plant step after the detector's, so the
+            tracker uses the frame of the same period rather than the one before (a period
+            of latency).
+        camera_offset_m: (x, y) of the camera's optical centre in B [m]; the follow diagram
+            sets it from the robot model's ``camera_optical`` frame (a scene cannot).
+        range_sigma_m: range noise floor [m] (1 sigma).
+        range_sigma_coeff_per_m: quadratic range-noise coefficient [1/m]: adds
+            ``coeff * range^2`` to the range sigma.
+        bearing_sigma_rad: bearing noise [rad] (1 sigma); becomes ``range * sigma`` across
+            the line of sight.
+        acceleration_sigma_mps2: target acceleration noise [m/s^2] (1 sigma, discrete
+            white-noise acceleration).
+        initial_velocity_sigma_mps: velocity uncertainty [m/s] (1 sigma) of a newly
+            (re-)initialised track.
+        gate_mahalanobis_sq: gate on the squared Mahalanobis distance of the innovation
+            (chi-square, 2 dof: 13.8 = 99.9 %, 9.21 = 99 %) [1].
+        gate_min_radius_m: a measurement this close [m] to the prediction is always
+            accepted (a manoeuvring target lags a constant-velocity model; the Mahalanobis
+            test alone would reject it when the measurement noise is small).
+        gate_max_track_sigma_m: for the gate only, the track's own position uncertainty
+            (``H P H^T``) is capped at this standard deviation [m]: a coasting track's gate
+            stops growing, so it cannot jump to another marker 1-2 m away; the covariance
+            itself still grows until the track is lost, and a lost track is re-acquired
+            anywhere.
+        lost_position_sigma_m: the track is lost when the largest position standard
+            deviation exceeds this [m].
+        max_coast_time_s: the track is lost after this long [s] without an accepted
+            measurement.
+        lost_extrapolation_s: when the track is lost, its estimate falls back to the last
+            accepted position moved this long [s] along the last velocity, and holds there
+            (a constant-velocity coast of ``max_coast_time_s`` lands metres off when the
+            target turned while unseen; where it was last seen is where a search finds it
+            again).
+        reference_distance_m: where the estimate sits (straight ahead of the robot) before
+            the first detection [m].
+        lidar_updates: while the marker is not seen, update a live track from the lidar's
+            person candidate near the prediction (:mod:`follower.perception.lidar_people`).
+        lidar_sigma_m: position noise of a lidar candidate [m] (1 sigma; it is the body's
+            surface, which can be a body radius off the marker when the person turns).
+        lidar_ambiguity_radius_m: a lidar update needs exactly one candidate this close to
+            the prediction [m]; two (a passer-by beside the target, a pillar) give none.
+        max_lidar_only_s: the lidar keeps the track up to this long [s] after the last
+            marker confirmation; then the track coasts and is lost (identity comes only from
+            the marker).
+    """
+
+    period_s: float = 0.1
+    offset_s: float = 0.0
+    camera_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    range_sigma_m: float = 0.01
+    range_sigma_coeff_per_m: float = 0.011
+    bearing_sigma_rad: float = 0.005
+    acceleration_sigma_mps2: float = 0.7
+    initial_velocity_sigma_mps: float = 1.0
+    gate_mahalanobis_sq: float = 13.8
+    gate_min_radius_m: float = 0.5
+    gate_max_track_sigma_m: float = 0.3
+    lost_position_sigma_m: float = 1.0
+    max_coast_time_s: float = 3.0
+    lost_extrapolation_s: float = 0.5
+    reference_distance_m: float = 1.0
+    lidar_updates: bool = True
+    lidar_sigma_m: float = 0.1
+    lidar_ambiguity_radius_m: float = 0.8
+    max_lidar_only_s: float = 10.0
+
+    def validate(self) -> None:
+        """Raises ValueError naming the first bad field.
+
+        Ranges: ``period_s`` (0, 10], ``offset_s`` [0, 10], ``range_sigma_m`` (0, 10],
+        ``range_sigma_coeff_per_m`` [0, 1], ``bearing_sigma_rad`` (0, 1],
+        ``acceleration_sigma_mps2`` [0, 20], ``initial_velocity_sigma_mps`` (0, 20],
+        ``gate_mahalanobis_sq`` (0, 1e9] (1e9: no gate), ``gate_min_radius_m`` [0, 10],
+        ``gate_max_track_sigma_m`` (0, 10], ``lost_position_sigma_m`` (0, 100],
+        ``max_coast_time_s`` (0, 3600], ``lost_extrapolation_s`` [0, 60],
+        ``reference_distance_m`` (0, 10], ``camera_offset_m`` within 10 m,
+        ``lidar_sigma_m`` (0, 10], ``lidar_ambiguity_radius_m`` [0, 10],
+        ``max_lidar_only_s`` [0, 600].
+        """
+        from follower.ranges import Range, check_ranges
+
+        check_ranges(self, "TrackerParams", {
+            "period_s": Range(0.0, 10.0, open_low=True), "offset_s": Range(0.0, 10.0),
+            "range_sigma_m": Range(0.0, 10.0, open_low=True),
+            "range_sigma_coeff_per_m": Range(0.0, 1.0),
+            "bearing_sigma_rad": Range(0.0, 1.0, open_low=True),
+            "acceleration_sigma_mps2": Range(0.0, 20.0),
+            "initial_velocity_sigma_mps": Range(0.0, 20.0, open_low=True),
+            "gate_mahalanobis_sq": Range(0.0, 1e9, open_low=True),
+            "gate_min_radius_m": Range(0.0, 10.0),
+            "gate_max_track_sigma_m": Range(0.0, 10.0, open_low=True),
+            "lost_position_sigma_m": Range(0.0, 100.0, open_low=True),
+            "max_coast_time_s": Range(0.0, 3600.0, open_low=True),
+            "lost_extrapolation_s": Range(0.0, 60.0),
+            "reference_distance_m": Range(0.0, 10.0, open_low=True),
+            "camera_offset_m": Range(-10.0, 10.0),
+            "lidar_sigma_m": Range(0.0, 10.0, open_low=True),
+            "lidar_ambiguity_radius_m": Range(0.0, 10.0),
+            "max_lidar_only_s": Range(0.0, 600.0),
+        })
+        positive = (
+            "period_s",
+            "range_sigma_m",
+            "bearing_sigma_rad",
+            "initial_velocity_sigma_mps",
+            "gate_mahalanobis_sq",
+            "gate_max_track_sigma_m",
+            "lost_position_sigma_m",
+            "max_coast_time_s",
+            "reference_distance_m",
+            "lidar_sigma_m",
+            "lidar_ambiguity_radius_m",
+        )
+        non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2", "gate_min_radius_m",
+                        "offset_s", "lost_extrapolation_s", "max_lidar_only_s")
+        for name in positive + non_negative:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"TrackerParams.{name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"TrackerParams.{name} must be finite, got {value!r}")
+            if name in positive and not value > 0.0:
+                raise ValueError(f"TrackerParams.{name} must be > 0, got {value!r}")
+            if name in non_negative and value < 0.0:
+                raise ValueError(f"TrackerParams.{name} must be >= 0, got {value!r}")
+        offset = self.camera_offset_m
+        if (
+            not isinstance(offset, list | tuple)
+            or len(offset) != 2
+            or not all(isinstance(v, int | float) and math.isfinite(v) for v in offset)
+        ):
+            raise ValueError(
+                f"TrackerParams.camera_offset_m must be two finite numbers [x, y], got {offset!r}"
+            )
+
+    def range_sigma(self, range_m: float) -> float:
+        """Range standard deviation [m] at ``range_m``."""
+        return self.range_sigma_m + self.range_sigma_coeff_per_m * range_m**2
