@@ -14,8 +14,11 @@ of the scene where
     left: a step of the bearing error (about 0.3 rad, well inside the camera's +-0.52 rad);
 * the tuned loop's PID is P only (Ki = Kd = 0) with no dead band; for the distance loop
   also no feed-forward of the target's speed (it is an input to the loop, not part of it),
-  no braking cap, and reversing allowed up to the PID's output limit (so the loop can swing
-  both ways); the other loop keeps the scene's settings.
+  no braking cap, reversing allowed up to the PID's output limit (so the loop can swing
+  both ways), and the safety layer off (``follow.safety.enabled: false``): its braking cap
+  before people, the target included, is ``sqrt(2 a (d - 0.5 m)) - a t_r``, 0.98 m/s at the
+  reference distance, so at walking speed it would cap the loop's swings and be measured
+  instead of the PID; the other loop keeps the scene's settings.
 
 Each trial simulates the copy for ``--trial-duration`` seconds with the loop's ``kp`` set,
 and judges the controller's own error signal (the tracker's ``distance_bearing`` minus the
@@ -98,7 +101,8 @@ def tuning_overrides(loop: str, scene: Scene) -> dict:
     if loop == "distance":
         out.update({f"{_CONTROLLER}.velocity_feedforward": False,
                     f"{_CONTROLLER}.braking_decel_mps2": 0.0,
-                    f"{_CONTROLLER}.max_reverse_mps": float(c.distance_pid.output_limit)})
+                    f"{_CONTROLLER}.max_reverse_mps": float(c.distance_pid.output_limit),
+                    "follow.safety.enabled": False})
     return out
 
 
@@ -217,7 +221,7 @@ def run(args) -> int:
     key = f"{_CONTROLLER}.{loop}_pid.kp"
     units = UNITS[loop]
     where = "beyond the reference distance" if loop == "distance" else "to the left"
-    settings = ", ".join(f"{k.removeprefix(_CONTROLLER + '.')}={v:g}"
+    settings = ", ".join(f"{k.removeprefix(_CONTROLLER + '.')}={v}"
                          for k, v in tuning_overrides(loop, scene).items())
     print(f"follower tune {scene.name}, {loop} loop: the target moves straight ahead at "
           f"{args.speed:g} m/s from t = 0, starting {offset:g} m {where}; no passers-by, no "
@@ -248,11 +252,17 @@ def run(args) -> int:
             return 1
     K, P = found.critical_gain, found.critical_period_s
     at_critical = next(t for t in reversed(found.trials) if t.kp == K).oscillation
+    if not math.isfinite(P):
+        print(f"follower tune: K_pc = {K:.4g} (bracket {found.bracket[0]:.4g}-"
+              f"{found.bracket[1]:.4g}), but no trial measured a period (the track was lost); "
+              "try a smaller --offset", file=sys.stderr)
+        return 1
+    period_note = "" if found.period_kp == K else f" (from the trial at Kp = {found.period_kp:.4g})"
     zn = ziegler_nichols_classic(K, P)
     thesis = thesis_table_4_3(K, P, c.period_s)
     print(f"critical gain K_pc = {K:.4g} ({units['output']})/{units['error']} (bracket "
           f"{found.bracket[0]:.4g}-{found.bracket[1]:.4g}; {at_critical.verdict} there), "
-          f"critical period P_c = {P:.3f} s")
+          f"critical period P_c = {P:.3f} s{period_note}")
     print("Ziegler-Nichols, classic rule (PidGains units: V = Kp E + Ki sum(E dt) + Kd dE/dt):")
     print("\n".join(_table(zn, units)))
     print("thesis table 4.3 (Ki, Kd with K_pc where the classic rule has Kp; for comparison):")
@@ -266,7 +276,8 @@ def run(args) -> int:
             "trial_duration_s": duration, "swing_delta": SWING_DELTA[loop],
             "window_cycles": WINDOW_CYCLES,
             "tolerance": args.tolerance, "rel_tol": args.rel_tol,
-            "critical_gain": K, "critical_period_s": P, "bracket": list(found.bracket),
+            "critical_gain": K, "critical_period_s": P, "period_from_kp": found.period_kp,
+            "bracket": list(found.bracket),
             "verdict_at_critical_gain": at_critical.verdict,
             "trials": [t.to_dict() for t in found.trials],
             "ziegler_nichols": {k: g.to_dict() for k, g in zn.items()},

@@ -225,13 +225,17 @@ class CriticalGain:
 
     Attributes:
         critical_gain: K_pc, the smallest gain seen to sustain an oscillation (K_high).
-        critical_period_s: P_c, the period of the oscillation at K_pc [s].
+        critical_period_s: P_c, the period of the oscillation at K_pc [s]; if that trial
+            has none (its measurement was lost), the period of the trial nearest K_pc (in
+            log gain) that has one; NaN if none has.
+        period_kp: the gain of the trial ``critical_period_s`` comes from (NaN if none).
         bracket: (K_low, K_high): decaying at K_low, not decaying at K_high.
         trials: every experiment, in the order run.
     """
 
     critical_gain: float
     critical_period_s: float
+    period_kp: float
     bracket: tuple[float, float]
     trials: tuple[Trial, ...] = field(default_factory=tuple)
 
@@ -314,8 +318,13 @@ def find_critical_gain(experiment: Callable[[float], tuple[Sequence[float], Sequ
             high = (kp, osc)
         else:
             low = kp
-    return CriticalGain(critical_gain=high[0], critical_period_s=high[1].period_s,
-                        bracket=(low, high[0]), trials=tuple(trials))
+    timed = [trial for trial in trials if math.isfinite(trial.oscillation.period_s)]
+    nearest = min(timed, key=lambda trial: abs(math.log(trial.kp / high[0])), default=None)
+    return CriticalGain(
+        critical_gain=high[0],
+        critical_period_s=nearest.oscillation.period_s if nearest else math.nan,
+        period_kp=nearest.kp if nearest else math.nan, bracket=(low, high[0]),
+        trials=tuple(trials))
 
 
 @dataclass(frozen=True)

@@ -88,6 +88,21 @@ def test_the_search_starts_above_the_critical_gain_too():
     assert found.trials[0].kp == 40.0 and found.trials[0].oscillation.sustained
 
 
+def test_a_lost_measurement_above_the_critical_gain_takes_the_period_from_the_nearest_trial():
+    experiment, k_pc, p_c = integrator_with_delay(2)
+
+    def losing(kp):  # near and above K_pc the "marker" leaves the view after 20 s
+        t, e = experiment(kp)
+        return t, np.where((kp > 0.97 * k_pc) & (t > 20.0), np.nan, e)
+
+    found = find_critical_gain(losing, kp_start=1.0, delta=1e-3)
+    by_kp = {trial.kp: trial.oscillation for trial in found.trials}
+    assert by_kp[found.critical_gain].verdict == LOST
+    assert abs(found.critical_gain / k_pc - 1.0) < 0.05
+    assert found.period_kp == found.bracket[0]  # the decaying trial just below
+    assert abs(found.critical_period_s / p_c - 1.0) < 0.05
+
+
 def test_no_oscillation_up_to_kp_max_is_an_error():
     experiment, _, _ = integrator_with_delay(2)  # K_pc = 6.18
     with pytest.raises(CriticalGainNotFound, match="up to Kp = 4"):

@@ -49,6 +49,10 @@ def test_the_tuning_copy_empties_the_world_and_makes_the_loop_p_only():
                         ).follow.controller
     assert not c.velocity_feedforward and c.braking_decel_mps2 == 0.0
     assert c.max_reverse_mps == park.follow.controller.distance_pid.output_limit
+    assert not load_scene_text(yaml.safe_dump(tuning_copy_data(park, "distance", motion))
+                               ).follow.safety.enabled
+    assert load_scene_text(yaml.safe_dump(tuning_copy_data(park, "bearing", motion))
+                           ).follow.safety.enabled
     assert set(tuning_overrides("bearing", park)) == {
         f"follow.controller.bearing_pid.{k}" for k in ("ki", "kd", "dead_band")}
 
