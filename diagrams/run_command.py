@@ -3,22 +3,33 @@
 Loads and validates the scene and checks every output path first (exit 2, one line,
 nothing written), builds the follow diagram (:mod:`diagrams.follow`), runs it with
 :func:`follower.runner.simulate` and writes the run folder and the HTML replay
-(:mod:`follower.run_output`). Ctrl-C keeps what ran so far (``meta.json`` says
-``"completed": false``) and exits 130.
+(:mod:`follower.run_output`). Ctrl-C, SIGTERM and SIGHUP keep what ran so far
+(``meta.json`` says ``"completed": false``), remove the temporary folders and exit 128 +
+the signal (130, 143, 129); a second run into a ``--record`` folder in use exits 2
+(:func:`follower.run_output.lock_record_dir`).
 """
 
 import math
-import os
 import shutil
+import signal
 import sys
 import tempfile
 from pathlib import Path
 
 from diagrams.follow import build, frame_meshcat
 from follower.errors import UserError
-from follower.run_output import check_output_paths, write_html, write_run
+from follower.interrupts import signals_interrupt
+from follower.run_output import (
+    check_output_paths,
+    check_writable_file,
+    lock_record_dir,
+    write_html,
+    write_run,
+)
 from follower.runner import make_meshcat, simulate
-from follower.scene import load_scene, scene_to_yaml
+from follower.scene import SCENE_RANGES, load_scene, scene_to_yaml
+
+MAX_DURATION_S = SCENE_RANGES["duration_s"].high  # [s] as a scene's duration_s
 
 SUMMARY_KEYS = ("mean_distance_m", "rmse_distance_m", "mean_bearing_rad",
                 "mean_abs_bearing_rad", "mean_estimate_error_m", "target_visible_fraction",
@@ -84,7 +95,26 @@ def simulate_and_write(scene, scene_path: Path, build_sim, *, duration_s: float,
     Returns:
         the result, or None if Ctrl-C interrupted the run (what ran so far is written,
         ``meta.json`` says ``"completed": false``).
+
+    Raises:
+        SystemExit: 128 + the signal after SIGTERM or SIGHUP (143, 129), once what ran is
+            written (:mod:`follower.interrupts`: a signal interrupts the simulation like
+            Ctrl-C; during the build it waits for the first step; while the outputs are
+            written it waits for them).
+        UserError: the ``record`` folder is in use by another run (nothing written).
     """
+    with signals_interrupt() as signals, lock_record_dir(record):
+        result = _simulate_and_write(scene, scene_path, build_sim, duration_s=duration_s,
+                                     record=record, html=html, meshcat=meshcat,
+                                     **simulate_args)
+    if signals.received not in (None, signal.SIGINT):
+        raise SystemExit(signals.exit_code)
+    return None if signals.received is not None else result
+
+
+def _simulate_and_write(scene, scene_path: Path, build_sim, *, duration_s: float,
+                        record: Path | None, html: Path | None, meshcat=None,
+                        **simulate_args):
     asset_dir = Path(tempfile.mkdtemp(prefix="follower-assets-"))
     if meshcat is not None:
         simulate_args.setdefault("on_initialized", lambda: frame_meshcat(meshcat, scene))
@@ -113,26 +143,19 @@ def _check_video(path: Path | None, scene) -> Path | None:
     """``--video``: an .mp4 file in a writable folder, for a robot that follows (UserError)."""
     if path is None:
         return None
-    if path.suffix.lower() != ".mp4":
-        raise UserError(f"--video: expected a .mp4 file name, got {path}")
-    if path.is_dir():
-        raise UserError(f"--video: {path} is a folder")
+    check_writable_file(path, "--video", (".mp4",))
     if not scene.follows():
         raise UserError(f"--video: the robot of scene {scene.name} does not follow (it drives "
                         "a script): there is no detector to watch")
-    folder = path.parent
-    while not folder.exists():  # the nearest existing folder must be writable
-        folder = folder.parent
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise UserError(f"--video: cannot write into {folder}")
     return path
 
 
 def run(args) -> int:
     scene = load_scene(args.scene)  # UserError on a bad scene: nothing written yet
     duration = scene.duration_s if args.duration is None else args.duration
-    if not (math.isfinite(duration) and duration > 0):
-        raise UserError(f"--duration: must be a positive number of seconds, got {duration}")
+    if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION_S):
+        raise UserError(f"--duration: must be a positive number of seconds, at most "
+                        f"{MAX_DURATION_S:g}, got {duration}")
     if args.seed is not None:
         if args.seed < 0:
             raise UserError(f"--seed: must be >= 0, got {args.seed}")

@@ -3,12 +3,17 @@ the HTML replay (DESIGN.md's contract for ``follower run --record DIR --html FIL
 
 Every file is written atomically (a partial file never replaces a good one).
 :func:`check_output_paths` is called before simulating, so a bad path fails in a second
-with one line rather than after the whole run.
+with one line rather than after the whole run; :func:`lock_record_dir` keeps two runs out of
+one run folder.
 """
 
+import contextlib
+import errno
+import fcntl
 import json
 import os
 import platform
+import tempfile
 from pathlib import Path
 
 from follower.errors import UserError
@@ -36,13 +41,32 @@ def versions() -> dict:
 
 
 def _writable_dir(directory: Path, option: str) -> None:
-    probe = directory
+    """The nearest existing folder of ``directory`` takes a new file (tried: a permission
+    check alone says yes to root on a read-only file system or in ``/proc``)."""
+    probe = Path(os.path.abspath(directory))
     while not probe.exists():  # the nearest existing parent must be a writable folder
         probe = probe.parent
     if not probe.is_dir():
         raise UserError(f"{option}: {probe} is not a folder")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise UserError(f"{option}: cannot write into {probe}")
+    try:
+        with tempfile.NamedTemporaryFile(dir=probe, prefix=".follower-probe-"):
+            pass
+    except OSError as error:
+        raise UserError(f"{option}: cannot write into {probe}: {error.strerror}") from None
+
+
+def check_writable_file(path: Path, option: str, suffixes: tuple[str, ...]) -> None:
+    """Raises :class:`UserError` (one line) unless ``path`` can be written as a new file
+    with one of ``suffixes`` (``--html``, ``--video``)."""
+    if path.suffix.lower() not in suffixes:
+        raise UserError(f"{option}: expected a {suffixes[0]} file name, got {path}")
+    if path.is_dir():
+        raise UserError(f"{option}: {path} is a folder")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise UserError(f"{option}: cannot overwrite {path}")
+    _writable_dir(path.parent, option)
 
 
 def check_output_paths(record_dir: Path | None, html_path: Path | None) -> None:
@@ -52,11 +76,62 @@ def check_output_paths(record_dir: Path | None, html_path: Path | None) -> None:
             raise UserError(f"--record: {record_dir} exists and is not a folder")
         _writable_dir(record_dir, "--record")
     if html_path is not None:
-        if html_path.suffix.lower() not in (".html", ".htm"):
-            raise UserError(f"--html: expected a .html file name, got {html_path}")
-        if html_path.is_dir():
-            raise UserError(f"--html: {html_path} is a folder")
-        _writable_dir(html_path.parent, "--html")
+        check_writable_file(html_path, "--html", (".html", ".htm"))
+
+
+LOCK_NAME = ".follower-run.lock"
+"""The lock file a run keeps in its ``--record`` folder while it runs (then removes)."""
+
+
+@contextlib.contextmanager
+def lock_record_dir(record_dir: Path | None):
+    """Holds an exclusive lock on a run folder (``flock`` on :data:`LOCK_NAME` in it) for
+    the run; another run into the same folder meanwhile gets a :class:`UserError`. The
+    folder is made if needed and removed again if the run left it empty.
+
+    Raises:
+        UserError: another run holds the lock (it is left alone), or the folder cannot be
+            made.
+    """
+    if record_dir is None:
+        yield
+        return
+    made = []
+    probe = Path(os.path.abspath(record_dir))
+    while not probe.exists():
+        made.append(probe)
+        probe = probe.parent
+    try:
+        record_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--record: cannot make {record_dir}: {error.strerror}") from None
+    lock_path = record_dir / LOCK_NAME
+    while True:
+        fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as error:
+            os.close(fd)
+            if error.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
+                raise UserError(f"--record: {record_dir} is in use by another run (it holds "
+                                f"{LOCK_NAME}); wait for it or choose another folder") from None
+            raise
+        try:  # the file may have been removed by the run that held it: lock the new one
+            if os.fstat(fd).st_ino == os.stat(lock_path).st_ino:
+                break
+        except FileNotFoundError:
+            pass
+        os.close(fd)
+    try:
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(lock_path)
+        os.close(fd)
+        for folder in made:  # innermost first; only the empty folders this run made
+            with contextlib.suppress(OSError):
+                folder.rmdir()
 
 
 def write_run(record_dir: Path, result: RunResult, *, scene_yaml: str, meta: dict) -> None:
