@@ -22,6 +22,12 @@ Ports (layouts of :mod:`follower.conventions`):
   ``faults.image_noise_sigma`` of seeded Gaussian noise when that is set.
 * ``robot.scan``: the lidar's ranges [m], one per beam (``follow.lidar``).
 * ``robot.wheel_angles``: ``[left_rad, right_rad]``, the wheel encoders.
+
+Sensor faults (``faults:``, :mod:`follower.sensors.faults`) sit between a sensor and its
+port, each system only when its faults are set (none set: the diagram has none of them):
+``camera_faults`` (blackouts, dropped frames: black frames) after the camera and its noise,
+``lidar_faults`` (beam dropout, extra range noise) after the lidar, ``encoder_faults``
+(noise, slip) after the encoders.
 * ``robot.applied_velocity``: ``[v_mps, omega_radps]`` after the drive's limits.
 * ``<body>.pose_true``: ground truth ``[x_m, y_m, heading_rad]`` in W, for evaluation only,
   for ``robot``, the leader, ``person.<name>`` and ``target.marker`` (the target marker's
@@ -42,6 +48,7 @@ from follower.evaluation.clearance import ClearanceMonitor
 from follower.evaluation.ground_truth import PlanarPoseOfBodies
 from follower.scene_spec import Scene
 from follower.sensors.camera import add_rgbd_camera
+from follower.sensors.faults_system import CameraFrameFaults, EncoderFaults, LidarFaults
 from follower.sensors.image_noise_system import ImageNoise
 from follower.sensors.lidar import LidarParams
 from follower.sensors.lidar_system import Lidar2d
@@ -142,7 +149,15 @@ def build_station(scene: Scene, *, asset_dir: Path) -> Station:
     builder.ExportOutput(world.robot.command.GetOutputPort("applied_velocity"),
                          "robot.applied_velocity")
     encoders = _wheel_encoders(builder, world, world.robot)
-    builder.ExportOutput(encoders.get_output_port(), "robot.wheel_angles")
+    wheel_angles = encoders.get_output_port()
+    faults = scene.faults
+    if faults.encoders():
+        encoder_faults = builder.AddNamedSystem("encoder_faults", EncoderFaults(
+            noise_rad=faults.encoder_noise_rad, slip_fraction=faults.wheel_slip_fraction,
+            seed=scene.seed))
+        builder.Connect(wheel_angles, encoder_faults.GetInputPort("wheel_angles"))
+        wheel_angles = encoder_faults.GetOutputPort("wheel_angles")
+    builder.ExportOutput(wheel_angles, "robot.wheel_angles")
 
     X_BC = plant.GetFrameByName(CAMERA_FRAME, instance).GetFixedPoseInBodyFrame()
     camera = add_rgbd_camera(builder, scene_graph, plant.GetBodyFrameIdOrThrow(chassis.index()),
@@ -154,6 +169,13 @@ def build_station(scene: Scene, *, asset_dir: Path) -> Station:
             sigma=scene.faults.image_noise_sigma, seed=scene.seed))
         builder.Connect(color_image, noise.GetInputPort("color_image"))
         color_image = noise.GetOutputPort("color_image")
+    if faults.camera():
+        frames = builder.AddNamedSystem("camera_faults", CameraFrameFaults(
+            width_px=scene.follow.camera.width_px, height_px=scene.follow.camera.height_px,
+            blackouts_s=faults.camera_blackouts_s,
+            drop_probability=faults.frame_drop_probability, seed=scene.seed))
+        builder.Connect(color_image, frames.GetInputPort("color_image"))
+        color_image = frames.GetOutputPort("color_image")
     builder.ExportOutput(color_image, "robot.color_image")
 
     lidar_params = dataclasses.replace(scene.follow.lidar, seed=int(scene.seed))
@@ -161,7 +183,16 @@ def build_station(scene: Scene, *, asset_dir: Path) -> Station:
     lidar = builder.AddNamedSystem("lidar", Lidar2d(plant, scene_graph, chassis, X_BL,
                                                     lidar_params))
     builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
-    builder.ExportOutput(lidar.GetOutputPort("scan"), "robot.scan")
+    scan = lidar.GetOutputPort("scan")
+    if faults.lidar():
+        lidar_faults = builder.AddNamedSystem("lidar_faults", LidarFaults(
+            num_beams=lidar_params.num_beams, max_range_m=lidar_params.max_range_m,
+            rate_hz=lidar_params.rate_hz,
+            dropout_probability=faults.lidar_beam_dropout_probability,
+            extra_sigma_m=faults.lidar_extra_noise_sigma_m, seed=scene.seed))
+        builder.Connect(scan, lidar_faults.GetInputPort("scan"))
+        scan = lidar_faults.GetOutputPort("scan")
+    builder.ExportOutput(scan, "robot.scan")
 
     truth_bodies = _add_ground_truth(builder, world)
     clearance = _add_clearance(builder, world)
