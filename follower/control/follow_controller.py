@@ -70,7 +70,10 @@ class FollowParams:
             when the target stops dead (0 disables the cap).
         braking_margin_m: how far inside the reference distance a stop may end.
         target_decel_mps2: how hard the braking cap assumes the target can stop [m/s^2]
-            (a brisk human stop; 0: it may stop dead, and the cap ignores its speed).
+            (0, the default: it may stop dead, and the cap ignores its speed). 1.5 (a brisk
+            human stop) follows closer (park sweep, 12 variants: median mean distance 1.46
+            against 1.56 m) but ends closer after a stop (median minimum 0.56 against
+            0.71 m), so it is off.
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         fresh_geometry: compute d and phi from the tracker's estimate, extrapolated by
             ``lead_time_s`` along its velocity, and the current odometry pose (True), or use
@@ -98,7 +101,7 @@ class FollowParams:
     search_arrive_m: float = 0.5
     braking_decel_mps2: float = 1.2
     braking_margin_m: float = 0.2
-    target_decel_mps2: float = 1.5
+    target_decel_mps2: float = 0.0
     velocity_feedforward: bool = True
     fresh_geometry: bool = True
     lead_time_s: float = 0.0

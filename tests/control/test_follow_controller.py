@@ -362,13 +362,15 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
 
 def test_the_braking_cap_leaves_room_for_the_target_s_own_stop():
     """v <= sqrt(2 a (e_d + margin) + (a / a_t) v_t^2): a 2 m/s walker at 1.1 m."""
-    a, a_t = P.braking_decel_mps2, P.target_decel_mps2
-    v, _, _ = step(d=1.1, phi=0.0, forward=2.0)
+    params = FollowParams(target_decel_mps2=1.5)
+    a, a_t = params.braking_decel_mps2, params.target_decel_mps2
+    v, _, _ = step(d=1.1, phi=0.0, forward=2.0, params=params)
     np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
                                             + a / a_t * 2.0**2))
     # At the reference the robot may keep the pace of a walker (no cap-induced lag) ...
-    v, _, _ = step(d=1.0, phi=0.0, forward=1.2)
+    v, _, _ = step(d=1.0, phi=0.0, forward=1.2, params=params)
     assert v >= 1.2 - 1e-9
+    assert step(d=1.0, phi=0.0, forward=1.2)[0] < 1.0  # (the default, a_t = 0, lags)
     # ... but not of a target that stopped: then the cap is the plain braking curve.
-    v, _, _ = step(d=0.9, phi=0.0, forward=0.0)
+    v, _, _ = step(d=0.9, phi=0.0, forward=0.0, params=params)
     np.testing.assert_allclose(v, 0.0, atol=1e-12)
