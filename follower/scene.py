@@ -170,18 +170,24 @@ class _BoundedLoader(yaml.SafeLoader):
 
 def _compose(text: str, filename: str):
     """The YAML node graph of ``text`` (None for an empty document), within the limits."""
-    loader = _BoundedLoader(text)
+    loader = None
     try:
+        loader = _BoundedLoader(text)  # checks that every character is printable
         return loader.get_single_node()
     except _LimitExceeded as error:
         raise UserError(f"{_where(filename, error.mark.line + 1)}: {error.message}") from None
+    except yaml.reader.ReaderError as error:  # a control character
+        line = text[:error.position].count("\n") + 1
+        raise UserError(f"{_where(filename, line)}: YAML syntax error: character "
+                        f"#x{error.character:04x} is not allowed in YAML") from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         line = mark.line + 1 if mark is not None else None
         problem = getattr(error, "problem", None) or str(error).splitlines()[0]
         raise UserError(f"{_where(filename, line)}: YAML syntax error: {problem}") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def _where(filename: str, line: int | None) -> str:

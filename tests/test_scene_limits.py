@@ -95,6 +95,7 @@ def test_a_huge_file_is_rejected_before_parsing(tmp_path):
     ("name: caf\xe9\n".encode("latin-1"), "not UTF-8"),
     (b"name: ok\nseed: 1\n\x00\x01\x02\xff\xfe binary", "binary"),
     ("name: ok\n".encode("utf-16"), "UTF-16"),
+    (b"name: ok\nseed: 1\x01\n", "#x0001 is not allowed"),  # found by the fuzzing
 ])
 def test_undecodable_files_exit_2_with_their_line(tmp_path, data, fragment):
     path = tmp_path / "enc.yaml"

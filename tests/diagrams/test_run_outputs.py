@@ -220,3 +220,33 @@ def test_a_real_process_killed_mid_run_keeps_its_recording(signum, tmp_path):
         t = npz["robot.pose_true.t"]
     assert t[-1] == pytest.approx(meta["sim_time_s"], abs=0.06)
     assert list(tmp.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_teleop_killed_mid_run_keeps_its_recording(tmp_path):
+    """``follower teleop`` shares run's writing (simulate_and_write): SIGTERM there too."""
+    exe = Path(sys.executable).with_name("follower")
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    record = tmp_path / "run"
+    proc = subprocess.Popen([str(exe), "teleop", "--record", str(record)],
+                            env={**os.environ, "TMPDIR": str(tmp)}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:  # the Meshcat URL comes first
+            if proc.stdout.readline().startswith("Meshcat: ") or proc.poll() is not None:
+                break
+        assert _wait_for(lambda: any(tmp.iterdir()), 60)
+        time.sleep(5.0)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err
+    meta = json.loads((record / "meta.json").read_text())
+    assert meta["completed"] is False and meta["teleop"]["driver"] == "keyboard"
+    assert Recording.load(record / "recording.npz")["leader.pose_true"].t[-1] >= 0.0
+    assert list(tmp.iterdir()) == []
