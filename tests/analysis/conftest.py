@@ -1,5 +1,7 @@
 """Fixtures of the analysis tests (inputs in analysis_inputs.py)."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -25,13 +27,18 @@ def synthetic_run(tmp_path) -> RunData:
 @pytest.fixture(scope="session")
 def park_run_dir(tmp_path_factory):
     """A real 2.5 s thesis_park run folder (``follower run --record``)."""
-    from diagrams.cli import main
-
     out = tmp_path_factory.mktemp("park") / "run"
     scene = Path(__file__).resolve().parents[2] / "scenes" / "thesis_park.yaml"
-    assert main(["run", str(scene), "--duration", "2.5", "--record", str(out),
-                 "--quiet"]) == 0
+    follower_cli("run", scene, "--duration", 2.5, "--record", out, "--quiet")
     return out
+
+
+def follower_cli(*args) -> str:
+    """Runs ``follower ARGS`` in its own process (as a user would); returns its stdout."""
+    done = subprocess.run([sys.executable, "-m", "diagrams.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=Path(__file__).resolve().parents[2])
+    assert done.returncode == 0, done.stderr
+    return done.stdout
 
 
 @pytest.fixture

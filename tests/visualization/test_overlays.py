@@ -4,6 +4,8 @@ carries; `follower run --html` writes a replay with every overlay path in it."""
 import base64
 import math
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import msgpack
@@ -194,11 +196,11 @@ def test_the_scan_shows_the_returns_at_the_mount_in_the_scene_frame(replay):
 
 def test_the_run_replay_carries_the_overlays(tmp_path):
     """`follower run --html`: the replay holds every overlay path and its animation."""
-    from diagrams.cli import main
-
     html = tmp_path / "replay.html"
-    assert main(["run", str(ROOT / "scenes" / "thesis_park.yaml"), "--duration", "2",
-                 "--html", str(html), "--quiet"]) == 0
+    done = subprocess.run([sys.executable, "-m", "diagrams.cli", "run",
+                           str(ROOT / "scenes" / "thesis_park.yaml"), "--duration", "2",
+                           "--html", str(html), "--quiet"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
     commands = replay_commands(html.read_text())
     paths = {c.get("path", "") for c in commands}
     for name in OVERLAY_PATHS:

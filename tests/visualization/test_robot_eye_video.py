@@ -2,6 +2,8 @@
 the very frame the detector used (rendered once)."""
 
 import hashlib
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -69,10 +71,12 @@ def test_the_video_holds_the_detectors_own_frames(tmp_path, monkeypatch):
     assert frames[0].shape == (512, 512, 3)
 
 
-def test_follower_run_video_one_frame_per_camera_period(tmp_path, capsys):
+def test_follower_run_video_one_frame_per_camera_period(tmp_path):
     path = tmp_path / "out" / "eye.mp4"  # its folder is made
-    assert main(["run", str(PARK), "--duration", "3", "--video", str(path), "--quiet"]) == 0
-    assert f"video: {path} (30 frames)" in capsys.readouterr().out
+    done = subprocess.run([sys.executable, "-m", "diagrams.cli", "run", str(PARK), "--duration",
+                           "3", "--video", str(path), "--quiet"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert f"video: {path} (30 frames)" in done.stdout
     frames, fps = read_video(path)
     scene = load_scene(PARK)
     assert len(frames) == round(3.0 * scene.follow.detector.rate_hz)
