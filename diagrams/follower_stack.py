@@ -15,7 +15,8 @@ Ports of the follower stack (layouts of :mod:`follower.conventions`): inputs
 ``color_image`` (``ImageRgba8U``), ``scan`` (ranges [m]), ``wheel_angles`` ([rad, rad]);
 outputs ``velocity_command`` ([m/s, rad/s], after the safety layer), ``follow_command``
 (the follow law's, before it), ``safety_action`` ([rule]), ``pose_estimate`` ([m, m, rad] in W),
-``measurement`` ([valid, m, rad, s]), ``target_estimate`` ([m, m, m/s, m/s] in W),
+``measurement`` ([valid, m, rad, s]), the detection's ``corners`` ([px] x 8),
+``marker_id`` and ``score``, ``target_estimate`` ([m, m, m/s, m/s] in W),
 ``target_covariance`` (4x4 row-major), ``track_status`` ([status]), ``update_source``
 ([source]: 0 none, 1 marker, 2 lidar), ``people`` (the lidar's person candidates in B),
 ``target_distance_bearing`` ([m, rad]) and ``steering`` ([direction_rad, free_way,
@@ -176,7 +177,8 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.ExportOutput(controller.GetOutputPort("velocity_command"), "follow_command")
     builder.ExportOutput(safety.GetOutputPort("safety_action"), "safety_action")
     builder.ExportOutput(pose, "pose_estimate")
-    builder.ExportOutput(detector.GetOutputPort("measurement"), "measurement")
+    for name in ("measurement", "corners", "marker_id", "score"):
+        builder.ExportOutput(detector.GetOutputPort(name), name)
     for name in ("target_estimate", "target_covariance", "track_status", "update_source"):
         builder.ExportOutput(tracker.GetOutputPort(name), name)
     builder.ExportOutput(people.GetOutputPort("people"), "people")

@@ -54,7 +54,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def print_summary(name: str, result, stream=sys.stdout) -> None:
+def print_summary(name: str, result, stream=None) -> None:
+    stream = sys.stdout if stream is None else stream  # bound at call time, not import
     m = result.metrics
     print(f"{name}: {result.sim_time_s:.1f} s simulated in {result.wall_time_s:.1f} s "
           f"({m['real_time_factor']:.1f}x real time)", file=stream)
@@ -65,8 +66,9 @@ def print_summary(name: str, result, stream=sys.stdout) -> None:
                   file=stream)
 
 
-def print_outputs(record: Path | None, html: Path | None, stream=sys.stdout) -> None:
+def print_outputs(record: Path | None, html: Path | None, stream=None) -> None:
     """Where the run folder's recording and the replay were written."""
+    stream = sys.stdout if stream is None else stream
     if record is not None:
         print(f"  recording: {record / 'recording.npz'}", file=stream)
     if html is not None:
