@@ -298,9 +298,8 @@ def test_the_schema_has_numeric_fields_everywhere():
         assert expected in paths, expected
 
 
-UNRANGED = {"follow.lidar_people.cluster_gap_m", "follow.lidar_people.gap_beams",
-            "follow.lidar_people.max_width_m", "follow.lidar_people.max_concavity_m"}
-"""Fields whose params class has no upper bound yet (LidarPeopleParams, issue 12's)."""
+UNRANGED: set[str] = set()
+"""Fields whose params class has no upper bound yet (none left)."""
 
 
 @pytest.mark.parametrize("path, kind", [

@@ -62,11 +62,14 @@ class LidarPeopleParams:
     max_concavity_m: float = 0.03
 
     def validate(self) -> None:
-        for name in ("cluster_gap_m", "gap_beams", "min_width_m", "max_width_m",
-                     "max_concavity_m"):
+        """Raises ValueError naming the field; ranges: the gap, widths and concavity in
+        [0, 5] m, ``gap_beams`` in [0, 50], ``min_points`` in [1, 100]."""
+        for name, high in (("cluster_gap_m", 5.0), ("gap_beams", 50.0), ("min_width_m", 5.0),
+                           ("max_width_m", 5.0), ("max_concavity_m", 5.0)):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"LidarPeopleParams.{name} must be >= 0, got {value}")
+            if not (math.isfinite(value) and 0.0 <= value <= high):
+                raise ValueError(f"LidarPeopleParams.{name} must be in [0, {high:g}], got "
+                                 f"{value}")
         if not (int(self.min_points) == self.min_points and 1 <= self.min_points <= 100):
             raise ValueError(f"LidarPeopleParams.min_points must be in [1, 100], got "
                              f"{self.min_points}")
