@@ -8,10 +8,21 @@ of the scene where
   nothing but the loop moves) and the target (the person, or the leader robot) walks, or
   drives, straight along the robot's start heading at ``--speed`` (default 0.8 m/s) from
   t = 0, starting
-  - distance loop: ``reference + --offset`` (default 0.5 m) straight ahead: a step of
+  - distance loop: ``reference + --offset`` (default 0.2 m) straight ahead: a step of
     the distance error on top of a ramp;
-  - bearing loop: at the reference distance ahead and ``--offset`` (default 0.25 m) to the
-    left: a step of the bearing error (about 0.3 rad, well inside the camera's +-0.52 rad);
+  - bearing loop: at the reference distance ahead and ``--offset`` (default 0.05 m) to the
+    left: a step of the bearing error of about 0.06 rad.
+
+  Small steps, because both loops saturate early: the bearing PID's output limit
+  (1.2 rad/s) at ``Kp |e| > 1.2`` (0.075 rad at Kp = 16), and the drive's acceleration
+  limits (1.5 m/s^2, 6 rad/s^2) at ``Kp |e| w > a`` for an oscillation of frequency ``w``.
+  A saturated loop oscillates in a relay-like limit cycle whose period is set by the
+  limits (the bearing loop's: 1.0 s, ten control periods, against 0.8 s unsaturated). The
+  distance loop has no linear range above its noise (the acceleration limit binds above
+  ~0.02 m at its critical gain: a small oscillation of a few cm, which the range noise keeps
+  up, appears from Kp ~ 8-12 on), so its K_pc and P_c are those of the large limit cycle
+  (the robot surging +-0.3-0.6 m) it grows into, and they depend little on the step (0.15 m:
+  15.5, 2.9 s; 0.5 m: 15, 3.3 s on ``empty``);
 * the tuned loop's PID is P only (Ki = Kd = 0) with no dead band; for the distance loop
   also no feed-forward of the target's speed (it is an input to the loop, not part of it),
   no braking cap, reversing allowed up to the PID's output limit (so the loop can swing
@@ -56,11 +67,13 @@ from follower.scene import Scene, load_scene, load_scene_text, scene_to_yaml
 from follower.sweep.overrides import apply_overrides
 
 LOOPS = ("distance", "bearing")
-DEFAULT_OFFSET = {"distance": 0.5, "bearing": 0.25}  # [m]
+DEFAULT_OFFSET = {"distance": 0.2, "bearing": 0.05}  # [m]
 DEFAULT_TRIAL_S = {"distance": 16.0, "bearing": 10.0}
-# Swing hysteresis: above the error's measurement noise (range ~ +-0.015 m at 1.5 m,
-# bearing ~ +-0.001 rad, measured with the standard camera), well below the step.
-SWING_DELTA = {"distance": 0.04, "bearing": 0.01}
+# Swing hysteresis (peak to trough). Bearing: 10 x its measurement noise (+-0.001 rad with
+# the standard camera). Distance: above the range noise (+-0.015 m at 1.5 m) and above the
+# small oscillation (+-0.02-0.05 m, 0.7-1.0 s) that noise keeps up from Kp ~ 8-12 on, held
+# by the acceleration limit; a swing counts from 0.1 m, where the robot visibly surges.
+SWING_DELTA = {"distance": 0.1, "bearing": 0.01}
 WINDOW_CYCLES = 5  # cycles judged at the end of each trial (noise: more than the default 3)
 UNITS = {"distance": {"error": "m", "output": "m/s"},
          "bearing": {"error": "rad", "output": "rad/s"}}
@@ -80,7 +93,7 @@ def add_arguments(parser) -> None:
                         help="the target's speed in the experiment [m/s] (default 0.8)")
     parser.add_argument("--offset", type=float, default=None, metavar="M",
                         help="the target's start offset [m]: beyond the reference distance "
-                             "(distance loop, default 0.5) or to the left (bearing, 0.25)")
+                             "(distance loop, default 0.2) or to the left (bearing, 0.05)")
     parser.add_argument("--trial-duration", type=float, default=None, metavar="S",
                         help="simulated time per trial [s] (default: 16 distance, 10 bearing)")
     parser.add_argument("--rel-tol", type=float, default=0.05,

@@ -13,9 +13,14 @@ its own:
    ``log h_k = a + b k``; one cycle (two half-swings) multiplies the amplitude by
    ``rho = exp(2 b)``::
 
-       rho < 1 - tolerance          decaying
+       rho < 1 - tolerance          decaying (but sustained if the window's mean
+                                    half-swing is at least the record's first one)
        rho > 1 + tolerance          growing
        otherwise                    sustained
+
+   The exception: a loop with a saturation that is unstable at small amplitude grows from
+   the excitation into a limit cycle, which it may approach from above; its window then
+   shrinks a little, but towards a cycle larger than the first swing, not towards rest.
 
    A signal with fewer than two whole cycles of swings, or whose last swing ended more than
    ``settle_periods`` periods before the end of the record, has *settled* (decaying); one
@@ -198,8 +203,10 @@ def analyze_oscillation(t: Sequence[float], e: Sequence[float], *, delta: float,
         return Oscillation(SETTLED, period_s=period, amplitude=float(h[-1]), cycles=n // 2)
     slope = float(np.polyfit(np.arange(n, dtype=float), np.log(h), 1)[0])
     rho = math.exp(2.0 * slope)
-    if rho < 1.0 - tolerance:
+    if rho < 1.0 - tolerance and np.mean(h) < swings[0]:
         verdict = DECAYING
+    elif rho < 1.0 - tolerance:  # grown past the excitation, settling onto a limit cycle
+        verdict = SUSTAINED
     elif rho > 1.0 + tolerance:
         verdict = GROWING
     else:

@@ -138,6 +138,21 @@ def test_the_detector_tells_decaying_sustained_and_growing_apart_and_measures_th
     np.testing.assert_allclose(osc.ratio_per_cycle, 1.0, atol=1e-3)
 
 
+def test_an_oscillation_grown_past_the_excitation_onto_a_limit_cycle_is_sustained():
+    t = np.arange(0.0, 11.0, 0.05)
+    period = 1.7
+    # A small first swing (0.05), then a large oscillation shrinking towards a 0.2 cycle:
+    # the window's amplitude falls > 5 % a cycle, but it is 4 x the excitation.
+    envelope = np.where(t < 2.0, 0.05, 0.2 + 1.0 * np.exp(-0.5 * (t - 2.0)))
+    e = envelope * np.sin(2 * np.pi * t / period)
+    osc = analyze_oscillation(t, e, delta=0.02)
+    assert osc.ratio_per_cycle < 0.95 and osc.verdict == SUSTAINED and osc.sustained
+    # The same window without the growth before it (the record starts large) is decaying.
+    e = (0.2 + 1.0 * np.exp(-0.5 * t)) * np.sin(2 * np.pi * t / period)
+    osc = analyze_oscillation(t, e, delta=0.02)
+    assert osc.ratio_per_cycle < 0.95 and osc.verdict == DECAYING
+
+
 def test_noise_below_the_hysteresis_and_a_settled_response_are_settled():
     t = np.arange(0.0, 20.0, 0.05)
     rng = np.random.default_rng(1)
