@@ -9,7 +9,6 @@ the signal (130, 143, 129); a second run into a ``--record`` folder in use exits
 (:func:`follower.run_output.lock_record_dir`).
 """
 
-import math
 import shutil
 import signal
 import sys
@@ -28,8 +27,6 @@ from follower.run_output import (
 )
 from follower.runner import make_meshcat, simulate
 from follower.scene import SCENE_RANGES, load_scene, scene_to_yaml
-
-MAX_DURATION_S = SCENE_RANGES["duration_s"].high  # [s] as a scene's duration_s
 
 SUMMARY_KEYS = ("mean_distance_m", "rmse_distance_m", "mean_bearing_rad",
                 "mean_abs_bearing_rad", "mean_estimate_error_m", "target_visible_fraction",
@@ -155,9 +152,9 @@ def _check_video(path: Path | None, scene) -> Path | None:
 def run(args) -> int:
     scene = load_scene(args.scene)  # UserError on a bad scene: nothing written yet
     duration = scene.duration_s if args.duration is None else args.duration
-    if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION_S):
-        raise UserError(f"--duration: must be a positive number of seconds, at most "
-                        f"{MAX_DURATION_S:g}, got {duration}")
+    if not SCENE_RANGES["duration_s"].contains(duration):
+        raise UserError(f"--duration: must be a number of seconds "
+                        f"{SCENE_RANGES['duration_s']}, got {duration}")
     if args.seed is not None:
         if args.seed < 0:
             raise UserError(f"--seed: must be >= 0, got {args.seed}")

@@ -316,7 +316,7 @@ scene origin in x and y [m]."""
 
 SCENE_RANGES = {
     "seed": Range(0, 2**32 - 1, integer=True),
-    "duration_s": Range(0.0, 3600.0, open_low=True),
+    "duration_s": Range(0.01, 3600.0),
     "time_step_s": Range(0.001, 0.02),
 }
 """Ranges of the scene's own numbers; the stages' parameters have theirs in the
@@ -324,15 +324,15 @@ SCENE_RANGES = {
 
 ROBOT_RANGES = {
     "start_yaw_deg": Range(-360.0, 360.0),
-    "max_speed_mps": Range(0.0, 10.0, open_low=True),
-    "max_omega_radps": Range(0.0, 20.0, open_low=True),
-    "max_accel_mps2": Range(0.0, 20.0, open_low=True),
-    "max_angular_accel_radps2": Range(0.0, 100.0, open_low=True),
-    "max_lateral_accel_mps2": Range(0.0, 20.0, open_low=True),
-    "wheel_damping_Nms": Range(0.0, 5000.0, open_low=True),
+    "max_speed_mps": Range(0.01, 10.0),
+    "max_omega_radps": Range(0.01, 20.0),
+    "max_accel_mps2": Range(0.01, 20.0),
+    "max_angular_accel_radps2": Range(0.01, 100.0),
+    "max_lateral_accel_mps2": Range(0.01, 20.0),
+    "wheel_damping_Nms": Range(0.1, 5000.0),
 }
 DRIVE_SEGMENT_RANGES = {
-    "duration_s": Range(0.0, 3600.0, open_low=True),
+    "duration_s": Range(0.01, 3600.0),
     "v_mps": Range(-10.0, 10.0),
     "omega_radps": Range(-20.0, 20.0),
 }
@@ -341,21 +341,21 @@ PERSON_RANGES = {
     "radius_m": Range(0.05, 1.0),
 }
 PATH_RANGES = {
-    "speed_mps": Range(0.0, PathSpec.HUMAN_MAX_SPEED_MPS, open_low=True),
+    "speed_mps": Range(0.05, PathSpec.HUMAN_MAX_SPEED_MPS),
     "start_time_s": Range(0.0, 3600.0),
     "turn_time_s": Range(0.0, 10.0),
-    "max_turn_rate_degps": Range(0.0, 3600.0, open_low=True),
+    "max_turn_rate_degps": Range(1.0, 3600.0),
 }
 MARKER_RANGES = {
-    "height_m": Range(0.0, 3.0, open_low=True),
+    "height_m": Range(0.05, 3.0),
     "yaw_deg": Range(-90.0, 90.0),
 }
 MARKER_SPEC_RANGES = {
-    "size_m": Range(0.0, 1.0, open_low=True),
+    "size_m": Range(0.01, 1.0),
     "quiet_zone_m": Range(0.0, 0.5),
 }
 OBSTACLE_RANGES = {
-    "size_m": Range(0.0, 100.0, open_low=True),
+    "size_m": Range(0.01, 100.0),
     "z_m": Range(-100.0, 100.0),
     "yaw_deg": Range(-360.0, 360.0),
 }

@@ -94,7 +94,7 @@ obstacles:
 """, "obstacles[0].size_m[1]", "positive"),
     "negative_marker_size": (PERSON.format(
         waypoints="[[1, 0], [2, 0]]", marker="{size_m: -0.1}   # <-"),
-        "target.marker.marker.size_m", "positive"),
+        "target.marker.marker.size_m", "in [0.01, 1]"),
     "path_with_one_point": (PERSON.format(
         waypoints="[[1, 0]]   # <-", marker="{}"),
         "target.path.waypoints_m", "at least 2 points"),

@@ -40,10 +40,11 @@ from follower.scene import Scene, load_scene, load_scene_text, scene_to_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 _LONG = int(os.environ.get("FOLLOWER_FUZZ_EXAMPLES", "3000"))
-settings.register_profile("ci", max_examples=60, deadline=2000, derandomize=False,
+# No Hypothesis deadline (wall time, on a shared machine): each test bounds the CPU time.
+settings.register_profile("ci", max_examples=60, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow,
                                                  HealthCheck.data_too_large])
-settings.register_profile("long", max_examples=_LONG, deadline=2000,
+settings.register_profile("long", max_examples=_LONG, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow,
                                                  HealthCheck.data_too_large])
 PROFILE = settings.get_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci")

@@ -64,7 +64,7 @@ BAD = {
                                  "is for samples_txy paths"),
     "zero_turn_rate": (person("      samples_txy: [[0, 0, 0], [1, 1, 0]]\n"
                               "      max_turn_rate_degps: 0\n"),
-                       5, "passers_by[0].path.max_turn_rate_degps", "positive"),
+                       5, "passers_by[0].path.max_turn_rate_degps", "in [1, 3600]"),
 }
 
 

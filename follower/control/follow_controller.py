@@ -109,22 +109,22 @@ class FollowParams:
     offset_s: float = 0.0
 
     def validate(self) -> None:
-        """Raises ValueError naming the field. Ranges: ``reference_distance_m`` (0, 10],
+        """Raises ValueError naming the field. Ranges: ``reference_distance_m`` [0.1, 10],
         ``reference_bearing_rad`` [-pi/2, pi/2], speeds (``max_reverse_mps``,
         ``search_speed_mps``, ``coast_catch_up_mps``) [0, 10], ``search_omega_radps``
         [0, 20], decelerations [0, 20] m/s^2, ``search_arrive_m`` and ``braking_margin_m``
-        [0, 10], ``lead_time_s`` [0, 5], ``period_s`` (0, 10], ``offset_s`` [0, 10]; the
+        [0, 10], ``lead_time_s`` [0, 5], ``period_s`` [1e-3, 10], ``offset_s`` [0, 10]; the
         PIDs' in :meth:`PidGains.validate`."""
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, "FollowParams", {
-            "reference_distance_m": Range(0.0, 10.0, open_low=True),
+            "reference_distance_m": Range(0.1, 10.0),
             "reference_bearing_rad": Range(-math.pi / 2.0, math.pi / 2.0),
             "max_reverse_mps": Range(0.0, 10.0), "search_speed_mps": Range(0.0, 10.0),
             "coast_catch_up_mps": Range(0.0, 10.0), "search_omega_radps": Range(0.0, 20.0),
             "braking_decel_mps2": Range(0.0, 20.0), "target_decel_mps2": Range(0.0, 20.0),
             "search_arrive_m": Range(0.0, 10.0), "braking_margin_m": Range(0.0, 10.0),
-            "lead_time_s": Range(0.0, 5.0), "period_s": Range(0.0, 10.0, open_low=True),
+            "lead_time_s": Range(0.0, 5.0), "period_s": Range(1e-3, 10.0),
             "offset_s": Range(0.0, 10.0),
         })
         self.distance_pid.validate("FollowParams.distance_pid")

@@ -42,12 +42,12 @@ class PidGains:
 
     def validate(self, name: str = "PidGains") -> None:
         """Raises ValueError naming the field. Ranges: ``kp``, ``ki``, ``kd`` [0, 1000],
-        ``dead_band`` [0, 10], ``output_limit`` (0, 100], ``anti_windup_ka`` [0, 1]."""
+        ``dead_band`` [0, 10], ``output_limit`` [1e-3, 100], ``anti_windup_ka`` [0, 1]."""
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, name, {
             "kp": Range(0.0, 1000.0), "ki": Range(0.0, 1000.0), "kd": Range(0.0, 1000.0),
-            "dead_band": Range(0.0, 10.0), "output_limit": Range(0.0, 100.0, open_low=True),
+            "dead_band": Range(0.0, 10.0), "output_limit": Range(1e-3, 100.0),
         })
         for field in ("kp", "ki", "kd", "dead_band"):
             value = getattr(self, field)

@@ -88,34 +88,34 @@ class TrackerParams:
     def validate(self) -> None:
         """Raises ValueError naming the first bad field.
 
-        Ranges: ``period_s`` (0, 10], ``offset_s`` [0, 10], ``range_sigma_m`` (0, 10],
-        ``range_sigma_coeff_per_m`` [0, 1], ``bearing_sigma_rad`` (0, 1],
-        ``acceleration_sigma_mps2`` [0, 20], ``initial_velocity_sigma_mps`` (0, 20],
-        ``gate_mahalanobis_sq`` (0, 1e9] (1e9: no gate), ``gate_min_radius_m`` [0, 10],
-        ``gate_max_track_sigma_m`` (0, 10], ``lost_position_sigma_m`` (0, 100],
-        ``max_coast_time_s`` (0, 3600], ``lost_extrapolation_s`` [0, 60],
-        ``reference_distance_m`` (0, 10], ``camera_offset_m`` within 10 m,
-        ``lidar_sigma_m`` (0, 10], ``lidar_ambiguity_radius_m`` [0, 10],
+        Ranges: ``period_s`` [1e-3, 10], ``offset_s`` [0, 10], ``range_sigma_m``
+        [1e-4, 10], ``range_sigma_coeff_per_m`` [0, 1], ``bearing_sigma_rad`` [1e-5, 1],
+        ``acceleration_sigma_mps2`` [0, 20], ``initial_velocity_sigma_mps`` [1e-3, 20],
+        ``gate_mahalanobis_sq`` [0.01, 1e9] (1e9: no gate), ``gate_min_radius_m`` [0, 10],
+        ``gate_max_track_sigma_m`` [1e-3, 10], ``lost_position_sigma_m`` [1e-3, 100],
+        ``max_coast_time_s`` [0.01, 3600], ``lost_extrapolation_s`` [0, 60],
+        ``reference_distance_m`` [0.1, 10], ``camera_offset_m`` within 10 m,
+        ``lidar_sigma_m`` [1e-3, 10], ``lidar_ambiguity_radius_m`` [0, 10],
         ``max_lidar_only_s`` [0, 600].
         """
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, "TrackerParams", {
-            "period_s": Range(0.0, 10.0, open_low=True), "offset_s": Range(0.0, 10.0),
-            "range_sigma_m": Range(0.0, 10.0, open_low=True),
+            "period_s": Range(1e-3, 10.0), "offset_s": Range(0.0, 10.0),
+            "range_sigma_m": Range(1e-4, 10.0),
             "range_sigma_coeff_per_m": Range(0.0, 1.0),
-            "bearing_sigma_rad": Range(0.0, 1.0, open_low=True),
+            "bearing_sigma_rad": Range(1e-5, 1.0),
             "acceleration_sigma_mps2": Range(0.0, 20.0),
-            "initial_velocity_sigma_mps": Range(0.0, 20.0, open_low=True),
-            "gate_mahalanobis_sq": Range(0.0, 1e9, open_low=True),
+            "initial_velocity_sigma_mps": Range(1e-3, 20.0),
+            "gate_mahalanobis_sq": Range(0.01, 1e9),
             "gate_min_radius_m": Range(0.0, 10.0),
-            "gate_max_track_sigma_m": Range(0.0, 10.0, open_low=True),
-            "lost_position_sigma_m": Range(0.0, 100.0, open_low=True),
-            "max_coast_time_s": Range(0.0, 3600.0, open_low=True),
+            "gate_max_track_sigma_m": Range(1e-3, 10.0),
+            "lost_position_sigma_m": Range(1e-3, 100.0),
+            "max_coast_time_s": Range(0.01, 3600.0),
             "lost_extrapolation_s": Range(0.0, 60.0),
-            "reference_distance_m": Range(0.0, 10.0, open_low=True),
+            "reference_distance_m": Range(0.1, 10.0),
             "camera_offset_m": Range(-10.0, 10.0),
-            "lidar_sigma_m": Range(0.0, 10.0, open_low=True),
+            "lidar_sigma_m": Range(1e-3, 10.0),
             "lidar_ambiguity_radius_m": Range(0.0, 10.0),
             "max_lidar_only_s": Range(0.0, 600.0),
         })

@@ -117,7 +117,7 @@ class ArucoParams:
     max_small_candidates: int = 12
 
     def validate(self) -> None:
-        """Raises ValueError naming the field. Ranges: ``min_perimeter_rate`` (0, 4),
+        """Raises ValueError naming the field. Ranges: ``min_perimeter_rate`` [1e-3, 4),
         ``small_below_px`` [0, 1000], ``cell_px`` 3-50, ``min_cell_contrast`` [0, 255],
         the rates [0, 1], ``min_fit`` and ``min_fitted`` [-1, 1], the margins and
         ``fit_give_up`` [0, 2], ``fit_candidates``, ``fit_ids``, ``fit_iterations`` 0-100,
@@ -127,7 +127,7 @@ class ArucoParams:
 
         aruco_dictionary(self.dictionary)  # raises naming the field
         check_ranges(self, "ArucoParams", {
-            "min_perimeter_rate": Range(0.0, 4.0, open_low=True),
+            "min_perimeter_rate": Range(1e-3, 4.0),
             "small_below_px": Range(0.0, 1000.0), "cell_px": Range(3, 50, integer=True),
             "min_cell_contrast": Range(0.0, 255.0),
             "max_border_errors_rate": Range(0.0, 1.0),

@@ -74,14 +74,14 @@ class MarkerDetectorParams:
     def validate(self) -> None:
         """Raises ValueError naming the first bad field.
 
-        Ranges: ``rate_hz`` (0, 100], ``offset_s`` [0, 10], ``max_range_m`` (0, 100]; the
+        Ranges: ``rate_hz`` [0.1, 100], ``offset_s`` [0, 10], ``max_range_m`` [0.1, 100]; the
         marker, camera, ArUco and correlation parameters as their own ``validate()``.
         """
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, "MarkerDetectorParams", {
-            "rate_hz": Range(0.0, 100.0, open_low=True), "offset_s": Range(0.0, 10.0),
-            "max_range_m": Range(0.0, 100.0, open_low=True),
+            "rate_hz": Range(0.1, 100.0), "offset_s": Range(0.0, 10.0),
+            "max_range_m": Range(0.1, 100.0),
         })
         self.aruco.validate()
         self.correlation.validate()

@@ -47,14 +47,14 @@ class PreprocessParams:
 
     def validate(self) -> None:
         """Raises ValueError naming the field. Ranges: ``block_px`` odd 3-255, ``offset``
-        [-255, 255], ``approx_fraction`` (0, 0.5), ``min_side_px`` (0, 1000],
+        [-255, 255], ``approx_fraction`` (0, 0.5), ``min_side_px`` [0.5, 1000],
         ``max_side_fraction`` (0, 1], ``min_contour_points`` 0-10000,
         ``upsample_below_px`` [0, 1000], ``upsample_factor`` 1-16."""
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, "PreprocessParams", {
             "block_px": Range(3, 255, integer=True), "offset": Range(-255.0, 255.0),
-            "min_side_px": Range(0.0, 1000.0, open_low=True),
+            "min_side_px": Range(0.5, 1000.0),
             "min_contour_points": Range(0, 10000, integer=True),
             "upsample_below_px": Range(0.0, 1000.0),
             "upsample_factor": Range(1, 16, integer=True),

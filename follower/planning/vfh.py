@@ -98,25 +98,25 @@ class VfhParams:
     def validate(self) -> None:
         """Raises ValueError naming the first field that is out of range.
 
-        Ranges: ``map_radius_m`` (0, 20], ``cell_size_m`` [0.01, 1] with at most 200 cells
+        Ranges: ``map_radius_m`` [0.1, 20], ``cell_size_m`` [0.01, 1] with at most 200 cells
         per map radius (a 401 x 401 grid), ``sector_deg`` [1, 120] dividing 360,
-        ``robot_radius_m`` (0, 2], ``safety_distance_m`` and ``target_exclusion_radius_m``
-        [0, 5], ``magnitude_a`` [1, 1000], ``certainty_max`` 1-100, ``tau_low`` (0, 1e6],
+        ``robot_radius_m`` [0.01, 2], ``safety_distance_m`` and ``target_exclusion_radius_m``
+        [0, 5], ``magnitude_a`` [1, 1000], ``certainty_max`` 1-100, ``tau_low`` [1e-3, 1e6],
         ``tau_high`` [tau_low, 1e6], ``s_max_sectors`` 1-number of sectors, ``mu1``,
         ``mu2``, ``mu3`` [0, 1000] with mu1 > mu2 + mu3, ``min_speed_factor`` [0, 1].
         """
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, "VfhParams", {
-            "map_radius_m": Range(0.0, 20.0, open_low=True),
+            "map_radius_m": Range(0.1, 20.0),
             "cell_size_m": Range(0.01, 1.0),
             "sector_deg": Range(1.0, 120.0),
-            "robot_radius_m": Range(0.0, 2.0, open_low=True),
+            "robot_radius_m": Range(0.01, 2.0),
             "safety_distance_m": Range(0.0, 5.0),
             "target_exclusion_radius_m": Range(0.0, 5.0),
             "magnitude_a": Range(1.0, 1000.0),
             "certainty_max": Range(1, 100, integer=True),
-            "tau_low": Range(0.0, 1e6, open_low=True),
+            "tau_low": Range(1e-3, 1e6),
             "tau_high": Range(0.0, 1e6, open_low=True),
             "s_max_sectors": Range(1, 360, integer=True),
             "mu1": Range(0.0, 1000.0),

@@ -80,7 +80,7 @@ class CameraParams:
         """Raises ValueError naming the field if a value is out of range.
 
         Ranges: ``width_px``, ``height_px`` 8-2048 (a 512 x 512 frame renders in ~10 ms),
-        ``horizontal_fov_deg`` [1, 170], ``rate_hz`` (0, 100], ``near_clip_m`` (0, 10],
+        ``horizontal_fov_deg`` [1, 170], ``rate_hz`` [0.1, 100], ``near_clip_m`` [0.001, 10],
         ``far_clip_m`` (near_clip_m, 1000], ``ambient`` [0, 1], each light's ``intensity``
         [0, 10], ``direction`` (not all zero) and ``position_m`` finite within 1000,
         ``background_rgb`` 3 values in [0, 1].
@@ -90,9 +90,9 @@ class CameraParams:
         check_ranges(self, "CameraParams", {
             "width_px": Range(8, 2048, integer=True),
             "height_px": Range(8, 2048, integer=True),
-            "rate_hz": Range(0.0, 100.0, open_low=True),
-            "near_clip_m": Range(0.0, 10.0, open_low=True),
-            "far_clip_m": Range(0.0, 1000.0, open_low=True),
+            "rate_hz": Range(0.1, 100.0),
+            "near_clip_m": Range(0.001, 10.0),
+            "far_clip_m": Range(0.01, 1000.0),
             "background_rgb": Range(0.0, 1.0),
         })
         for i, light in enumerate(self.lights):

@@ -85,15 +85,15 @@ class LidarParams:
         """Raises ValueError naming the first field that is out of range.
 
         Ranges: ``num_beams`` 1-3600 (0.1 degree steps round a full circle), ``fov_deg``
-        (0, 360], ``max_range_m`` (0, 100], ``min_range_m`` [0, max_range_m), ``rate_hz``
-        (0, 100], ``range_noise_std_m`` [0, 1], ``seed`` [0, 2**32).
+        (0, 360], ``max_range_m`` [0.1, 100], ``min_range_m`` [0, max_range_m), ``rate_hz``
+        [0.1, 100], ``range_noise_std_m`` [0, 1], ``seed`` [0, 2**32).
         """
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, "LidarParams", {
             "num_beams": Range(1, 3600, integer=True),
-            "max_range_m": Range(0.0, 100.0, open_low=True),
-            "rate_hz": Range(0.0, 100.0, open_low=True),
+            "max_range_m": Range(0.1, 100.0),
+            "rate_hz": Range(0.1, 100.0),
             "range_noise_std_m": Range(0.0, 1.0),
             "seed": Range(0, 2**32 - 1, integer=True),
         })
