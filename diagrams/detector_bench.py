@@ -1,11 +1,11 @@
 """The detector bench: the thesis's table 5.1 (max / stable distance and yaw, ms per frame).
 
-The robot's camera (standard mount: optical centre 1.0 m above the ground, looking along
-+x) looks at a 0.10 m marker on a torso-like backing board at 1.1 m height. No dynamics:
-the marker is a free body whose pose is set in the context, then the camera port is
-evaluated. Each pose is rendered several times with a small seeded jitter of the pose
-(position, yaw, roll) and of the lighting (a photometric gain/offset and sensor noise applied
-to the rendered frame, since the renderer's lights are fixed at construction).
+The robot's camera (its mount read from the robot model: optical centre 1.0 m above the
+ground, looking along +x) looks at a 0.10 m marker on a torso-like backing board at 1.1 m
+height. No dynamics: the marker is a free body whose pose is set in the context, then the
+camera port is evaluated. Each pose is rendered several times with a small seeded jitter of
+the pose (position, yaw, roll) and of the lighting (a photometric gain/offset and sensor
+noise applied to the rendered frame, since the renderer's lights are fixed at construction).
 
 A frame counts as detected only when a reported target (any correlation match; the target
 id for ArUco) *is* the true marker: its centre (diagonal intersection) lies within
@@ -39,8 +39,6 @@ from follower.perception.detection import diagonal_intersection
 from follower.perception.preprocess import side_lengths
 from follower.sensors.camera import CameraParams, intrinsics
 
-# Standard robot camera mount (base frame B at the axle midpoint on the ground).
-CAMERA_POSITION_B_M = (0.12, 0.0, 1.0)
 MARKER_HEIGHT_M = 1.1
 
 THESIS_TABLE = {
@@ -112,17 +110,26 @@ def marker_pose_in_world(distance_m: float, yaw_rad: float = 0.0, lateral_m: flo
 
     R_facing = RotationMatrix(np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
     R = RotationMatrix.MakeZRotation(yaw_rad) @ R_facing @ RotationMatrix.MakeZRotation(roll_rad)
-    p = [CAMERA_POSITION_B_M[0] + distance_m, CAMERA_POSITION_B_M[1] + lateral_m,
-         MARKER_HEIGHT_M]
+    camera = camera_position_B_m()
+    p = [camera[0] + distance_m, camera[1] + lateral_m, MARKER_HEIGHT_M]
     return RigidTransform(R, p)
 
 
-def camera_pose_in_world():
-    """``X_WC``: optical frame at the mount, z_C = +x_W, x_C = -y_W, y_C = -z_W."""
-    from pydrake.math import RigidTransform, RotationMatrix
+def camera_position_B_m() -> list[float]:
+    """The robot's camera mount in B (the model's ``camera_optical`` frame) [m]."""
+    from follower.world.robot_model import model_geometry
 
-    R = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
-    return RigidTransform(R, list(CAMERA_POSITION_B_M))
+    return list(model_geometry().camera_xyz_B_m)
+
+
+def camera_pose_in_world():
+    """``X_WC``: the robot model's optical frame (z_C = +x_W, x_C = -y_W, y_C = -z_W)."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from follower.world.robot_model import model_geometry
+
+    geometry = model_geometry()
+    return RigidTransform(RollPitchYaw(geometry.camera_rpy_B_rad), geometry.camera_xyz_B_m)
 
 
 class BenchDiagram:
