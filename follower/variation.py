@@ -6,7 +6,8 @@
 1. the target's path: each waypoint moved by ``U(-j, j)`` in x and in y
    (``j = target_waypoint_jitter_m``; a timed path moves as a whole by one such offset);
 2. the target's speed times ``U(low, high)`` (``target_speed_scale``; a timed path's
-   clock runs that much faster);
+   clock runs that much faster; a leader robot's script drives the same path that much
+   faster);
 3. each passer-by's start time plus ``U(-s, s)``, never before 0 (``passer_start_shift_s``);
 4. the target marker's yaw on its wearer, ``U(-y, y)`` degrees (``marker_yaw_deg``);
 5. one factor ``U(1 - f, 1 + f)`` on every light's intensity (``light_intensity_fraction``);
@@ -58,6 +59,10 @@ def draw_variant(scene: Scene, variant_seed: int) -> Scene:
     marker_yaw = rng.uniform(-spec.marker_yaw_deg, spec.marker_yaw_deg)
     light = rng.uniform(1.0 - spec.light_intensity_fraction, 1.0 + spec.light_intensity_fraction)
 
+    if variant.leader is not None:  # the leader's script, driven faster or slower
+        variant.leader.drive = [dataclasses.replace(
+            seg, duration_s=seg.duration_s / speed, v_mps=seg.v_mps * speed,
+            omega_radps=seg.omega_radps * speed) for seg in variant.leader.drive]
     if target is not None:
         path = target.path
         samples = getattr(path, "samples_txy", None)

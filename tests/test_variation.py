@@ -74,3 +74,20 @@ def test_variation_null_varies_nothing_but_the_seed(park):
     assert v.seed == 4
     v.seed = plain.seed
     assert scene_to_yaml(v) == scene_to_yaml(plain)
+
+
+def test_a_leader_s_script_drives_the_same_path_faster_or_slower():
+    leader = load_scene(PARK.parent / "leader_robot.yaml")
+    scales = []
+    for seed in range(5):
+        v = draw_variant(leader, seed)
+        pairs = list(zip(leader.leader.drive, v.leader.drive, strict=True))
+        scale = pairs[1][1].v_mps / pairs[1][0].v_mps  # (the first segment stands)
+        scales.append(scale)
+        assert leader.variation.target_speed_scale[0] <= scale <= \
+            leader.variation.target_speed_scale[1]
+        for a, b in pairs:  # same distance and turn per segment
+            np.testing.assert_allclose(b.v_mps * b.duration_s, a.v_mps * a.duration_s)
+            np.testing.assert_allclose(b.omega_radps * b.duration_s,
+                                       a.omega_radps * a.duration_s)
+    assert len(set(scales)) == 5
