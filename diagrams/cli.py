@@ -1,10 +1,11 @@
-"""The ``follower`` command line: ``run``, ``diagram``, ``detect``, ``bench-detectors``.
+"""The ``follower`` command line: every subcommand of :data:`SUBCOMMANDS` (``run``,
+``sweep``, ``report``, ``teleop``, ``tune``, ``detect``, ``bench-detectors``, ``diagram``,
+``import-trajectories``).
 
 The command line is the application layer: it lives in ``diagrams/`` with the diagrams it
 runs, and the library (``follower/``) never imports it. Each subcommand lives in its own
 module exposing ``add_arguments(parser)`` and ``run(args) -> int``; this file only
-dispatches. User errors (:class:`UserError`) print one
-line and exit 2; Ctrl-C exits 130.
+dispatches. User errors (:class:`UserError`) print one line and exit 2; Ctrl-C exits 130.
 """
 
 from __future__ import annotations
