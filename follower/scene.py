@@ -11,6 +11,16 @@ message such as::
 
 Fields the diagram derives (:data:`~follower.scene_spec.DERIVED_FIELDS`) are rejected, and
 :func:`scene_to_yaml` leaves them out, so a written scene loads again.
+
+The work is bounded whatever the input: a file is UTF-8 of at most :data:`MAX_SCENE_BYTES`,
+composed by PyYAML (what Drake's loader uses) under :data:`MAX_SCENE_DEPTH` and
+:data:`MAX_SCENE_NODES` (aliases and merge keys counted as what they expand to), and each
+node is checked against the schema once. Scalars are accepted exactly as Drake's
+``yaml_load_typed`` converts them (:func:`drake_scalar`); then every number must be finite
+and within its range: the scene's own here (:data:`SCENE_RANGES` and the tables below it,
+:data:`SCENE_EXTENT_M`), the stages' in the ``validate()`` of their params classes
+(:mod:`follower.ranges`). A solid obstacle on the robot's start is a bad scene
+(:func:`obstacle_on_start`).
 """
 
 import dataclasses
