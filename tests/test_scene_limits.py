@@ -318,7 +318,8 @@ def test_every_numeric_field_rejects_huge_and_non_finite_values(path, kind):
 
 @pytest.mark.parametrize("text, field", [  # found by the fuzzing: tiny positive numbers
     ("passers_by:\n  - name: c\n    path: {waypoints_m: [[4, 4], [5, 4]]}\n"
-     "    marker: {marker: {aruco_id: 7, size_m: 5.0e-324}}\n", "passers_by[0].marker.marker.size_m"),
+     "    marker: {marker: {aruco_id: 7, size_m: 5.0e-324}}\n",
+     "passers_by[0].marker.marker.size_m"),
     ("robot:\n  drive: [{duration_s: 5.0e-324}]\n", "robot.drive[0].duration_s"),
     ("follow: {lidar: {rate_hz: 1.0e-300}}\n", "follow.lidar"),
     ("follow: {camera: {near_clip_m: 1.0e-300}}\n", "follow.camera"),
