@@ -178,8 +178,31 @@ class _BoundedLoader(yaml.SafeLoader):
         return node
 
 
+def _check_depth(text: str, filename: str) -> None:
+    """Rejects nesting deeper than :data:`MAX_SCENE_DEPTH` with libyaml's C parser before
+    PyYAML's own scanner sees it (that one costs O(depth) per token in deep flow nesting:
+    seconds for 5000 brackets). A syntax error here is left to :func:`_compose` to report."""
+    if not getattr(yaml, "__with_libyaml__", False):
+        return
+    depth = 0
+    opening = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
+    closing = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
+    try:
+        for event in yaml.parse(text, Loader=yaml.CSafeLoader):
+            if isinstance(event, opening):
+                depth += 1
+                if depth > MAX_SCENE_DEPTH:
+                    raise UserError(f"{_where(filename, event.start_mark.line + 1)}: mappings "
+                                    f"and lists nested deeper than {MAX_SCENE_DEPTH} levels")
+            elif isinstance(event, closing):
+                depth -= 1
+    except yaml.YAMLError:
+        return
+
+
 def _compose(text: str, filename: str):
     """The YAML node graph of ``text`` (None for an empty document), within the limits."""
+    _check_depth(text, filename)
     loader = None
     try:
         loader = _BoundedLoader(text)  # checks that every character is printable
@@ -369,6 +392,10 @@ OBSTACLE_RANGES = {
     "z_m": Range(-100.0, 100.0),
     "yaw_deg": Range(-360.0, 360.0),
 }
+TIME_RESOLUTION_S = 1e-3
+"""Times in a scene that differ (a path's start after 0, consecutive samples) differ by at
+least this [s]: the walkers' knots need distinct times (a start 1e-219 s after 0 broke
+the build)."""
 NAN_MEANS_DEFAULT = ("z_m",)
 """Fields whose NaN is a value (``ObstacleSpec.z_m``: resting on the ground)."""
 
@@ -511,6 +538,9 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
                 if not t1 > t0:
                     fail(f"{here}.samples_txy[{i}]",
                          f"times must increase strictly, got {t1} s after {t0} s")
+                if t1 - t0 < TIME_RESOLUTION_S:
+                    fail(f"{here}.samples_txy[{i}]", f"times must increase by at least "
+                         f"{TIME_RESOLUTION_S * 1e3:g} ms, got {t1} s after {t0} s")
                 speed = math.hypot(x1 - x0, y1 - y0) / (t1 - t0)  # [m/s]
                 if speed > PathSpec.HUMAN_MAX_SPEED_MPS:
                     fail(f"{here}.samples_txy[{i}]",
@@ -529,6 +559,9 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
                 fail(f"{field_path}.path.waypoints_m", "a path needs at least 2 distinct points")
             ranges(path, {k: v for k, v in PATH_RANGES.items() if k != "max_turn_rate_degps"},
                    here)
+            if 0.0 < path.start_time_s < TIME_RESOLUTION_S:
+                fail(f"{here}.start_time_s", f"must be 0 or at least {TIME_RESOLUTION_S:g} s, "
+                     f"got {path.start_time_s}")
         ranges(p, PERSON_RANGES, field_path)
         rgba(p.shirt_rgba, f"{field_path}.shirt_rgba")
         if p.marker is not None:

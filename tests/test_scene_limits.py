@@ -327,3 +327,24 @@ def test_every_numeric_field_rejects_huge_and_non_finite_values(path, kind):
 ])
 def test_tiny_positive_numbers_are_out_of_range(text, field):
     assert f": {field}" in user_error(text)
+
+
+@pytest.mark.parametrize("text, field", [  # found by the fuzzing: times too close together
+    ("target:\n  name: t\n  path: {waypoints_m: [[2, 0], [3, 0]], start_time_s: 8.0e-219}\n"
+     "  marker: {}\n", "target.path.start_time_s"),
+    ("passers_by:\n  - name: p\n"
+     "    path: {samples_txy: [[0, 1, 1], [1.0e-300, 1, 1], [1, 2, 2]]}\n",
+     "passers_by[0].path.samples_txy[1]"),
+])
+def test_times_closer_than_a_millisecond_are_rejected(text, field):
+    assert f": {field}: " in user_error(text)
+
+
+@pytest.mark.parametrize("opener, closer", [("[", "]"), ("{a: ", "}")])
+def test_deep_nesting_costs_little(opener, closer):
+    """PyYAML's scanner costs O(depth) per token in deep flow nesting; the depth is checked
+    by libyaml's parser first (found by the fuzzing: 2 s of CPU for 5000 levels)."""
+    load_scene_text("{}\n")
+    start = time.process_time()
+    message = user_error("robot: " + opener * 5000 + "1" + closer * 5000 + "\n")
+    assert time.process_time() - start < 0.5 and "deeper than" in message
