@@ -117,8 +117,14 @@ def _check_depth(text: str, filename: str) -> None:
                                     f"and lists nested deeper than {MAX_SCENE_DEPTH} levels")
             elif isinstance(event, closing):
                 depth -= 1
-    except yaml.YAMLError:
-        return
+    except yaml.YAMLError as error:
+        # libyaml's scanner runs ahead of its parser and stops at its own limit (1000 flow
+        # levels) before this loop sees level 33; any other syntax error is _compose's.
+        if "max depth" in str(error) or "flow level" in str(error):
+            mark = getattr(error, "problem_mark", None) or getattr(error, "context_mark", None)
+            line = mark.line + 1 if mark is not None else None
+            raise UserError(f"{_where(filename, line)}: mappings and lists nested deeper "
+                            f"than {MAX_SCENE_DEPTH} levels") from None
 
 
 def _compose(text: str, filename: str):

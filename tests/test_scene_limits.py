@@ -340,11 +340,12 @@ def test_times_closer_than_a_millisecond_are_rejected(text, field):
     assert f": {field}: " in user_error(text)
 
 
+@pytest.mark.parametrize("depth", [5000, 50000])
 @pytest.mark.parametrize("opener, closer", [("[", "]"), ("{a: ", "}")])
-def test_deep_nesting_costs_little(opener, closer):
+def test_deep_nesting_costs_little(opener, closer, depth):
     """PyYAML's scanner costs O(depth) per token in deep flow nesting; the depth is checked
     by libyaml's parser first (found by the fuzzing: 2 s of CPU for 5000 levels)."""
     load_scene_text("{}\n")
     start = time.process_time()
-    message = user_error("robot: " + opener * 5000 + "1" + closer * 5000 + "\n")
-    assert time.process_time() - start < 0.5 and "deeper than" in message
+    message = user_error("robot: " + opener * depth + "1" + closer * depth + "\n")
+    assert time.process_time() - start < 0.05 and "deeper than" in message
