@@ -15,7 +15,7 @@ import importlib
 import logging
 import sys
 
-from follower.errors import UserError
+from follower.errors import UserError, one_line
 
 # subcommand -> (module, help). Modules are imported lazily so `follower --help` is instant.
 SUBCOMMANDS = {
@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(modules[args.command].run(args) or 0)
     except UserError as error:
-        print(f"follower {args.command}: error: {error}", file=sys.stderr)
+        print(f"follower {args.command}: error: {one_line(str(error))}", file=sys.stderr)
         return UserError.exit_code
     except KeyboardInterrupt:
         print(f"follower {args.command}: interrupted", file=sys.stderr)

@@ -22,3 +22,9 @@ def format_location(path: str | None, line: int | None = None, field: str | None
     if field:
         parts.append(field)
     return ": ".join(parts)
+
+
+def one_line(text: str) -> str:
+    """``text`` with every non-printable character (line breaks, control characters, line
+    and record separators) escaped, so it prints as exactly one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))

@@ -16,7 +16,7 @@ import typing
 
 import yaml
 
-from follower.errors import UserError
+from follower.errors import UserError, one_line
 from follower.scene_spec import DERIVED_FIELDS
 
 MAX_SCENE_BYTES = 2 * 1024 * 1024
@@ -160,7 +160,9 @@ def _fail(filename: str, lines: dict[str, int], field_path: str, message: str) -
     while line is None and probe:
         probe = probe.rpartition(".")[0] if "." in probe else ""
         line = lines.get(probe)
-    raise UserError(f"{_where(filename, line)}: {field_path}: {message}")
+    text = f"{_where(filename, line)}: {field_path}: {message}"
+    # One line whatever the input: a key or value may hold line breaks (found by fuzzing).
+    raise UserError(one_line(text))
 
 
 _SCALARS = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}
