@@ -41,7 +41,10 @@ from follower.scene import Scene, load_scene, load_scene_text, scene_to_yaml
 ROOT = Path(__file__).resolve().parents[1]
 _LONG = int(os.environ.get("FOLLOWER_FUZZ_EXAMPLES", "3000"))
 # No Hypothesis deadline (wall time, on a shared machine): each test bounds the CPU time.
-settings.register_profile("ci", max_examples=60, deadline=None,
+# CI draws the same examples every run (derandomized: a submission's CI cannot fail on luck);
+# the long profile explores (HYPOTHESIS_PROFILE=long, FOLLOWER_FUZZ_EXAMPLES).
+settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True,
+                          database=None,
                           suppress_health_check=[HealthCheck.too_slow,
                                                  HealthCheck.data_too_large])
 settings.register_profile("long", max_examples=_LONG, deadline=None,
