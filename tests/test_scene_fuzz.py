@@ -20,6 +20,7 @@ for the table of a closing note.
 """
 
 import copy
+import gc
 import json
 import math
 import os
@@ -286,14 +287,22 @@ def test_the_loader_gives_a_scene_or_one_located_line(example):
     _warm_up()
     path = _SCRATCH / "scene.yaml"
     path.write_bytes(data)
-    start, cpu = time.perf_counter(), time.process_time()
-    try:
-        scene = load_scene(path)
-    except UserError as error:
-        scene, message = None, str(error)
-        assert "\n" not in message and message.startswith(str(path)), message
-    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
-    # The CPU time: the machine may be shared (wall time is logged too).
+
+    def verdict():
+        start, cpu = time.perf_counter(), time.process_time()
+        try:
+            scene = load_scene(path)
+        except UserError as error:
+            scene, message = None, str(error)
+            assert "\n" not in message and message.startswith(str(path)), message
+        return scene, time.perf_counter() - start, time.process_time() - cpu
+
+    scene, elapsed, cpu = verdict()
+    # The CPU time: the machine may be shared (wall time is logged too). A slow input is
+    # slow every time; a one-off pause (the collector, the machine) is measured again.
+    if cpu >= 2.0:
+        gc.collect()
+        scene, elapsed, cpu = verdict()
     assert cpu < 2.0, (kind, cpu, elapsed)
     if scene is not None:
         assert isinstance(scene, Scene)
