@@ -3,10 +3,13 @@
 :func:`build_follower_stack` is the follower (SPEC §3-§5)::
 
     color_image -> MarkerDetector -> measurement -> TargetTracker -> target_estimate ----+
-    scan -> LidarPeopleDetector -> people (person candidates) -> TargetTracker
-    wheel_angles -> Odometry -> pose_estimate (to the tracker, the planner, the controller)
+    scan -> LidarPeopleDetector -> people (person candidates, B) -> PeopleMotion
+         -> people_motion (in W, with velocities) -> TargetTracker, SafetyLayer
+    wheel_angles -> Odometry -> pose_estimate (to the tracker, the planner, the controller,
+                                               PeopleMotion, the safety layer)
     scan -> VfhPlanner (<- target_estimate) -> steering_direction, free_way, speed_factor
-    TargetTracker + VfhPlanner -> FollowController -> velocity_command
+    TargetTracker + VfhPlanner -> FollowController -> SafetyLayer (<- people, scan)
+                                                   -> velocity_command
 
 :func:`build_scripted_stack` drives a scripted (v, omega) profile (``robot.drive`` scenes and
 the leader robot), with odometry when it is the robot's. Both are named Diagrams.
@@ -46,6 +49,7 @@ from follower.estimation.tracker_system import TargetTracker
 from follower.perception.lidar_people_system import LidarPeopleDetector
 from follower.perception.marker_detection import MarkerDetectorParams
 from follower.perception.marker_detector_system import MarkerDetector
+from follower.perception.people_motion_system import PeopleMotion
 from follower.planning.vfh import VfhParams
 from follower.planning.vfh_system import VfhPlanner
 from follower.scene_spec import Scene
@@ -149,7 +153,11 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     people = builder.AddNamedSystem("lidar_people", LidarPeopleDetector(
         scene.follow.lidar_people, lidar, people_mount))
     builder.ConnectInput("scan", people.GetInputPort("scan"))
-    builder.Connect(people.GetOutputPort("people"), tracker.GetInputPort("people"))
+    motion = builder.AddNamedSystem("people_motion", PeopleMotion(
+        lidar, scene.follow.lidar_people.motion_window_s, offset_s=params.planner_offset_s))
+    builder.Connect(people.GetOutputPort("people"), motion.GetInputPort("people"))
+    builder.Connect(pose, motion.GetInputPort("pose_estimate"))
+    builder.Connect(motion.GetOutputPort("people_motion"), tracker.GetInputPort("people_motion"))
     builder.Connect(tracker.GetOutputPort("target_estimate"),
                     planner.GetInputPort("target_estimate"))
     builder.Connect(pose, planner.GetInputPort("pose_estimate"))
@@ -172,6 +180,8 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.Connect(controller.GetOutputPort("velocity_command"),
                     safety.GetInputPort("velocity_command"))
     builder.Connect(people.GetOutputPort("people"), safety.GetInputPort("people"))
+    builder.Connect(motion.GetOutputPort("people_motion"), safety.GetInputPort("people_motion"))
+    builder.Connect(pose, safety.GetInputPort("pose_estimate"))
     builder.ConnectInput("scan", safety.GetInputPort("scan"))
     builder.ExportOutput(safety.GetOutputPort("velocity_command"), "velocity_command")
     builder.ExportOutput(controller.GetOutputPort("velocity_command"), "follow_command")

@@ -29,7 +29,8 @@ of the scene where
   both ways), and the safety layer off (``follow.safety.enabled: false``): its braking cap
   before people, the target included, is ``sqrt(2 a (d - 0.5 m)) - a t_r``, 0.98 m/s at the
   reference distance, so at walking speed it would cap the loop's swings and be measured
-  instead of the PID; the other loop keeps the scene's settings.
+  instead of the PID; for the bearing loop no feed-forward of the line of sight's turn
+  rate (likewise an input); the other loop keeps the scene's settings.
 
 Each trial simulates the copy for ``--trial-duration`` seconds with the loop's ``kp`` set,
 and judges the controller's own error signal (the tracker's ``distance_bearing`` minus the
@@ -116,6 +117,8 @@ def tuning_overrides(loop: str, scene: Scene) -> dict:
                     f"{_CONTROLLER}.braking_decel_mps2": 0.0,
                     f"{_CONTROLLER}.max_reverse_mps": float(c.distance_pid.output_limit),
                     "follow.safety.enabled": False})
+    else:  # the target's motion across the line of sight is an input, not the loop
+        out[f"{_CONTROLLER}.bearing_feedforward"] = False
     return out
 
 

@@ -1,10 +1,13 @@
 # A person walks briskly (1.2 m/s) on open ground, stops within about a second (1.2 m/s to
 # standing in 1 s, a dead stop for a follower that sees it through a 10 Hz camera and a
-# tracker), stands 5 s, then walks on 40 deg to the left at 1.1 m/s. The hard part: stopping
+# tracker), stands 5 s, then walks on 40 deg to the left at 1.1 m/s and stops again the same
+# way (people slow down over a step or two; the last sample is a standstill). The hard part: stopping
 # at the reference (>= 0.85 m, never closer than 0.5 m) instead of closing in while the
 # estimate still moves, standing still without creeping while she stands, and starting again
 # without lagging far behind. Timed samples every 0.5 s (`path.samples_txy`): two equal
-# samples (t = 6.5 s and 11.5 s at (7.15, 0)) are the stop.
+# samples (t = 6.5 s and 11.5 s at (7.45, 0)) are the stop. She starts 1.5 m ahead of the
+# robot's base, so that a sweep's 0.3 m jitter never starts her inside the 0.85 m the robot
+# must keep.
 name: person_stops
 description: >
   One person with the target marker walks 6 m at 1.2 m/s, stops dead (about 1 s to a
@@ -19,18 +22,19 @@ robot:
 target:
   name: alice
   path:
-    samples_txy: [[1.00, 1.200, 0.000], [1.50, 1.800, 0.000], [2.00, 2.400, 0.000],
-                  [2.50, 3.000, 0.000], [3.00, 3.600, 0.000], [3.50, 4.200, 0.000],
-                  [4.00, 4.800, 0.000], [4.50, 5.400, 0.000], [5.00, 6.000, 0.000],
-                  [5.50, 6.600, 0.000], [6.00, 7.020, 0.000], [6.50, 7.150, 0.000],
-                  [11.50, 7.150, 0.000],
-                  [12.00, 7.227, 0.064], [12.50, 7.418, 0.225], [13.00, 7.763, 0.514],
-                  [13.50, 8.184, 0.868], [14.00, 8.605, 1.221], [14.50, 9.027, 1.575],
-                  [15.00, 9.448, 1.928], [15.50, 9.869, 2.282], [16.00, 10.291, 2.635],
-                  [16.50, 10.712, 2.989], [17.00, 11.133, 3.342], [17.50, 11.555, 3.696],
-                  [18.00, 11.976, 4.050], [18.50, 12.397, 4.403], [19.00, 12.819, 4.757],
-                  [19.50, 13.240, 5.110], [20.00, 13.661, 5.464], [20.50, 14.083, 5.817],
-                  [21.00, 14.504, 6.171]]
+    samples_txy: [[1.00, 1.500, 0.000], [1.50, 2.100, 0.000], [2.00, 2.700, 0.000],
+                  [2.50, 3.300, 0.000], [3.00, 3.900, 0.000], [3.50, 4.500, 0.000],
+                  [4.00, 5.100, 0.000], [4.50, 5.700, 0.000], [5.00, 6.300, 0.000],
+                  [5.50, 6.900, 0.000], [6.00, 7.320, 0.000], [6.50, 7.450, 0.000],
+                  [11.50, 7.450, 0.000],
+                  [12.00, 7.527, 0.064], [12.50, 7.718, 0.225], [13.00, 8.063, 0.514],
+                  [13.50, 8.484, 0.868], [14.00, 8.905, 1.221], [14.50, 9.327, 1.575],
+                  [15.00, 9.748, 1.928], [15.50, 10.169, 2.282], [16.00, 10.591, 2.635],
+                  [16.50, 11.012, 2.989], [17.00, 11.433, 3.342], [17.50, 11.855, 3.696],
+                  [18.00, 12.276, 4.050], [18.50, 12.697, 4.403], [19.00, 13.119, 4.757],
+                  [19.50, 13.540, 5.110], [20.00, 13.961, 5.464], [20.50, 14.383, 5.817],
+                  [21.00, 14.804, 6.171],
+                  [21.50, 15.099, 6.418], [22.00, 15.190, 6.495]]
   marker:
     marker: {aruco_dictionary: DICT_4X4_50, aruco_id: 0, size_m: 0.10}
     placement: back

@@ -12,6 +12,13 @@ seed: 0
 duration_s: 26.0
 time_step_s: 0.01
 
+# Sweeps move each waypoint by at most 0.1 m (the default is 0.3 m): the scene is a person
+# passing 0.7 m beside the robot, and 0.3 m on each of the legs would make it, in many
+# variants, one who walks straight into the robot's side (scripted people do not avoid it),
+# 0.5 s after turning round: a collision no robot could avoid.
+variation:
+  target_waypoint_jitter_m: 0.1
+
 robot:
   start_xy_m: [0.0, 0.0]
 

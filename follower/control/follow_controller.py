@@ -16,6 +16,13 @@ flag and speed factor. With references d_ref = 1 m, phi_ref = 0::
 ``max(0, v_target . (cos h, sin h))``: a PID alone follows a walking person with a steady
 lag of v / Kp, or needs an integral that winds up and overshoots when the person stops.
 
+``omega_ff`` (an addition too) does the same for the bearing: a person walking round a
+corner turns the line of sight at ``(x_t v_y - y_t v_x) / r^2`` (the target's velocity
+across the line of sight over the range; ``x_t, y_t`` as in eqs. 3.18-3.19, ``v`` the
+tracked velocity in W), and a P controller alone lags that rate by ``omega / Kp``, always to
+the side of the turn (SPEC §5.3's mean bearing). While the way is free and the target is
+tracked (or coasting), ``omega = omega_ff + PID_phi(e_phi)``, clipped to the PID's limit.
+
 The speed is also capped by a braking curve: the camera, detector and tracker see a stop
 late, and a robot that cannot stop in time ends up too close. A target walking at ``v_t``
 cannot stop dead either: braking at ``a_t`` it still covers ``v_t^2 / (2 a_t)``. So the robot
@@ -68,13 +75,18 @@ class FollowParams:
         braking_decel_mps2: the speed is capped at sqrt(2 a (e_d + margin)), the speed from
             which the robot can still stop ``braking_margin_m`` inside the reference distance
             when the target stops dead (0 disables the cap).
-        braking_margin_m: how far inside the reference distance a stop may end.
+        braking_margin_m: how far inside the reference distance a stop may end (0.1 m: a
+            person who stops within a second is stood behind at >= 0.85 m; with 0.2 m the
+            person_stops sweep's closest stop was 0.80 m).
         target_decel_mps2: how hard the braking cap assumes the target can stop [m/s^2]
             (0, the default: it may stop dead, and the cap ignores its speed). 1.5 (a brisk
             human stop) follows closer (park sweep, 12 variants: median mean distance 1.46
             against 1.56 m) but ends closer after a stop (median minimum 0.56 against
             0.71 m), so it is off.
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
+        bearing_feedforward: add the line of sight's turn rate from the target's estimated
+            motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle
+            or searching).
         fresh_geometry: compute d and phi from the tracker's estimate, extrapolated by
             ``lead_time_s`` along its velocity, and the current odometry pose (True), or use
             the tracker's ``target_distance_bearing`` as it is (False, the thesis's wiring). The
@@ -100,9 +112,10 @@ class FollowParams:
     coast_catch_up_mps: float = 0.0
     search_arrive_m: float = 0.5
     braking_decel_mps2: float = 1.2
-    braking_margin_m: float = 0.2
+    braking_margin_m: float = 0.1
     target_decel_mps2: float = 0.0
     velocity_feedforward: bool = True
+    bearing_feedforward: bool = True
     fresh_geometry: bool = True
     lead_time_s: float = 0.0
     period_s: float = 0.1
@@ -158,6 +171,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
                 steering_rad: float, free_way: bool, speed_factor: float,
                 memory: FollowMemory, params: FollowParams,
                 target_forward_speed_mps: float = 0.0,
+                line_of_sight_rate_radps: float = 0.0,
                 range_m: float | None = None) -> tuple[float, float, FollowMemory]:
     """One step of the follow law. Returns (v [m/s], omega [rad/s], the new memory).
 
@@ -165,7 +179,9 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     system passes -1 for a non-finite input) counts as not tracking: stand still.
 
     ``target_forward_speed_mps`` is the target's velocity along the robot's heading (used
-    when ``params.velocity_feedforward``; negative values count as 0). ``range_m`` is the
+    when ``params.velocity_feedforward``; negative values count as 0);
+    ``line_of_sight_rate_radps`` is ``omega_ff`` (used when ``params.bearing_feedforward``).
+    ``range_m`` is the
     straight-line distance to the target (default: ``distance_m``), used instead of the
     forward distance while the planner steers round an obstacle and while searching.
 
@@ -203,6 +219,10 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     v_pid, i_d, E_d = pid_step(e_d, memory.distance_integral, previous_dE, dt, d_gains)
     omega, i_b, E_b = pid_step(e_phi, memory.bearing_integral, previous_bE, dt, b_gains)
     v = v_pid
+    if params.bearing_feedforward and free_way and not searching \
+            and math.isfinite(line_of_sight_rate_radps):
+        limit = b_gains.output_limit
+        omega = min(limit, max(-limit, omega + line_of_sight_rate_radps))
     if params.velocity_feedforward and math.isfinite(target_forward_speed_mps) \
             and not searching:
         v += max(0.0, target_forward_speed_mps)

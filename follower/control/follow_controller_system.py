@@ -56,8 +56,9 @@ class FollowController(LeafSystem):
     and ``pose_estimate``; with ``params.fresh_geometry`` (the default) d and phi are
     recomputed by eqs. 3.18-3.21 from the estimate extrapolated by ``lead_time_s`` and the
     current pose, fresher than the tracker's ``target_distance_bearing`` (used as it is
-    otherwise). A non-finite ``track_status`` counts as not tracking. State
-    ``[v, omega]`` (the output: no direct feedthrough) and
+    otherwise). The bearing feed-forward is :func:`line_of_sight_rate` of the estimate. A
+    non-finite ``track_status`` counts as not tracking. State ``[v, omega]`` (the output: no
+    direct feedthrough) and
     ``[I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]`` (the PID memory).
     """
 
@@ -105,6 +106,7 @@ class FollowController(LeafSystem):
             d, phi = target_distance_bearing(target_xy, pose)
         v, omega, memory = follow_step(
             target_forward_speed_mps=forward, range_m=range_m, distance_m=float(d),
+            line_of_sight_rate_radps=line_of_sight_rate(target_xy, target[2:], pose),
             bearing_rad=float(phi),
             status=_status_value(self._track_status_input.Eval(context)[0]),
             steering_rad=float(self._steering_direction_input.Eval(context)[0]),
@@ -116,6 +118,16 @@ class FollowController(LeafSystem):
             memory.distance_integral, memory.distance_E, memory.bearing_integral,
             memory.bearing_E, memory.last_bearing_rad, float(memory.active),
             float(memory.search_turning)]))
+
+
+def line_of_sight_rate(target_xy, target_velocity, pose) -> float:
+    """``(x_t v_y - y_t v_x) / r^2`` [rad/s]: how fast the target's own motion turns the line
+    of sight from the base (0 when anything is non-finite or the target is on the base)."""
+    x_t, y_t = float(target_xy[0] - pose[0]), float(target_xy[1] - pose[1])
+    r2 = x_t * x_t + y_t * y_t
+    rate = (x_t * float(target_velocity[1]) - y_t * float(target_velocity[0])) / r2 \
+        if r2 > 1e-6 else 0.0
+    return rate if np.isfinite(rate) else 0.0
 
 
 def _status_value(value: float) -> int:

@@ -2,12 +2,15 @@
 
 Whatever the tracker believes, the robot must not drive into anyone: the follow law's
 (v, omega) passes through this layer, which looks at the lidar's person candidates
-(:mod:`follower.perception.lidar_people`, surface points in the robot frame B) and at the
-raw returns behind the robot:
+(:mod:`follower.perception.lidar_people`, surface points in the robot frame B), their
+velocities over the ground (:mod:`follower.perception.people_motion`, turned into B's axes)
+and the raw returns behind the robot:
 
 1. **Braking cap.** For every person ahead of the robot in its swept corridor
-   (``x > 0``, ``|y| < footprint_radius_m + corridor_margin_m``), at distance ``d`` from
-   the base to the body's surface::
+   (``x > 0``, ``|y| < footprint_radius_m + corridor_margin_m``; in the margin outside the
+   footprint's band only within 45 deg of the heading, ``x > |y|``: a tree trunk 0.45 m
+   beside the base is passed, not driven into, and must not wedge the robot in a narrow
+   gap), at distance ``d`` from the base to the body's surface::
 
        v <= sqrt(2 a (d - d_min)) - a t_r          (0 when d <= d_min)
 
@@ -15,21 +18,34 @@ raw returns behind the robot:
    ``t_r = reaction_time_s`` (the command reaches the wheels a control period late), so the
    robot can always stop ``d_min`` short of a person who stands still. The target is a
    person like any other here.
-2. **Giving way.** When someone is closer than ``give_way_distance_m`` ahead (the target
-   turned round and walks back, a passer-by walks at the robot), the robot backs off at
-   ``v = -min(max_reverse_mps, give_way_gain * (give_way_distance_m - d))`` if the rear
-   corridor is free of returns for ``rear_clearance_m`` beyond the body (the lidar sees all
-   round); otherwise it stands. The turn rate is kept (it keeps facing the target).
+2. **Giving way.** When someone closer than ``give_way_distance_m`` ahead walks *towards*
+   the robot (the target turned round and walks back, a passer-by walks at the robot: the
+   nearest person's velocity towards the base is at least ``give_way_approach_mps``), the
+   robot backs off at ``v = -min(max_reverse_mps, give_way_gain * (give_way_distance_m -
+   d))`` if the rear corridor is free of returns for ``rear_clearance_m`` beyond the body
+   (the lidar sees all round); otherwise it stands. The turn rate is kept (it keeps facing
+   the target). Someone who stands (or a pillar as thin as a person) is not given way to:
+   rule 1 stops the robot and it may turn away.
+3. **Yielding to people who cross.** Scripted passers-by, like many real ones, do not avoid
+   the robot. For every candidate within ``yield_range_m`` walking at
+   ``yield_min_speed_mps`` or more, the robot driving straight on at ``u`` and the person
+   at their velocity ``w`` meet when the gap ``|p + (w - u e_x) tau|`` falls below
+   ``footprint_radius_m + yield_clearance_m`` within ``yield_horizon_s``. The forward
+   speed is the fastest of ``yield_speed_steps`` speeds from the command down to 0 with no
+   meeting (0 if none): the robot slows and lets them pass in front.
 
 The angular speed is never changed except that it is zeroed when the robot is stopped by
-rule 1 with someone closer than ``d_min`` (turning in place next to a person sweeps the
-chassis corners into them).
+rule 1 with someone inside its turning circle (the footprint radius plus
+``turn_clearance_m``: turning in place would sweep the chassis corners into them).
 """
 
 import math
 from dataclasses import dataclass
 
 import numpy as np
+
+NONE, BRAKING_CAP, GIVING_WAY, YIELDING = 0, 1, 2, 3
+"""The ``safety_action`` codes: which rule acted."""
 
 
 @dataclass(kw_only=True)
@@ -49,6 +65,17 @@ class SafetyParams:
         max_reverse_mps: top backing speed [m/s] (0: never back off).
         rear_clearance_m: backing needs no return within this behind the body, in the
             rear corridor [m].
+        give_way_approach_mps: the robot gives way only to someone walking at it at least
+            this fast (their velocity towards the base) [m/s].
+        turn_clearance_m: turning stops when someone is closer than the footprint radius
+            plus this [m].
+        yield_horizon_s: how far ahead rule 3 looks for a meeting [s] (0: rule 3 off).
+        yield_clearance_m: a meeting is a gap (base to body surface) under the footprint
+            radius plus this [m].
+        yield_min_speed_mps: people slower than this are left to rules 1-2 and the
+            planner [m/s].
+        yield_range_m: people farther than this are not considered [m].
+        yield_speed_steps: how many speeds from the command down to 0 rule 3 tries.
     """
 
     enabled: bool = True
@@ -60,23 +87,84 @@ class SafetyParams:
     give_way_gain: float = 1.5
     max_reverse_mps: float = 0.4
     rear_clearance_m: float = 0.5
+    give_way_approach_mps: float = 0.15
+    turn_clearance_m: float = 0.05
+    yield_horizon_s: float = 1.5
+    yield_clearance_m: float = 0.15
+    yield_min_speed_mps: float = 0.3
+    yield_range_m: float = 4.0
+    yield_speed_steps: int = 11
 
     def validate(self) -> None:
         for name in ("min_person_distance_m", "brake_decel_mps2", "reaction_time_s",
                      "corridor_margin_m", "give_way_distance_m", "give_way_gain",
-                     "max_reverse_mps", "rear_clearance_m"):
+                     "max_reverse_mps", "rear_clearance_m", "give_way_approach_mps",
+                     "turn_clearance_m", "yield_horizon_s", "yield_clearance_m",
+                     "yield_min_speed_mps", "yield_range_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 100.0):
                 raise ValueError(f"SafetyParams.{name} must be in [0, 100], got {value}")
         if not self.brake_decel_mps2 > 0.0:
             raise ValueError("SafetyParams.brake_decel_mps2 must be > 0")
+        if not (isinstance(self.yield_speed_steps, int) and 2 <= self.yield_speed_steps <= 1000):
+            raise ValueError("SafetyParams.yield_speed_steps must be an int in [2, 1000]")
 
 
-def in_corridor(points_B: np.ndarray, half_width_m: float, ahead: bool = True) -> np.ndarray:
-    """Mask of the points in the straight corridor ahead of (or behind) the base."""
+def in_corridor(points_B: np.ndarray, half_width_m: float, ahead: bool = True,
+                footprint_radius_m: float = 0.0) -> np.ndarray:
+    """Mask of the points in the straight corridor ahead of (or behind) the base,
+    ``half_width_m`` either side of its path. A point ahead outside the footprint's own band
+    (``|y| >= footprint_radius_m``) counts only within 45 deg of the heading (``x > |y|``):
+    something that far beside the robot is passed, not driven into."""
     points_B = np.asarray(points_B, dtype=float).reshape(-1, 2)
     along = points_B[:, 0] if ahead else -points_B[:, 0]
-    return (along > 0.0) & (np.abs(points_B[:, 1]) < half_width_m)
+    lateral = np.abs(points_B[:, 1])
+    inside = (along > 0.0) & (lateral < half_width_m)
+    if ahead:
+        inside &= (lateral < footprint_radius_m) | (along > lateral)
+    return inside
+
+
+def nearest_ahead(people_B, half_width_m: float, footprint_radius_m: float = 0.0) -> float:
+    """Distance [m] from the base to the nearest person point in the corridor ahead (inf if
+    none; :func:`in_corridor`)."""
+    people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
+    ahead = people_B[in_corridor(people_B, half_width_m, footprint_radius_m=footprint_radius_m)]
+    return float(np.min(np.hypot(ahead[:, 0], ahead[:, 1]))) if len(ahead) else math.inf
+
+
+def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
+          horizon_s: float) -> bool:
+    """Whether the robot driving straight on at ``speed_mps`` and the person at
+    ``velocity_B`` come closer than ``clearance_m`` within ``horizon_s`` (closed form: the
+    closest approach of a straight relative motion)."""
+    p = np.asarray(person_B, dtype=float)
+    rel = np.asarray(velocity_B, dtype=float) - np.array([speed_mps, 0.0])
+    rel2 = float(rel @ rel)
+    tau = 0.0 if rel2 < 1e-12 else min(max(-float(p @ rel) / rel2, 0.0), horizon_s)
+    closest = p + rel * tau
+    return float(np.hypot(closest[0], closest[1])) < clearance_m
+
+
+def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
+                params: SafetyParams) -> float:
+    """Rule 3: the fastest speed in [0, v_mps] that meets nobody who walks (v_mps itself if
+    nobody walks near or the command is not forward)."""
+    if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
+        return v_mps
+    people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
+    velocities_B = np.asarray(velocities_B, dtype=float).reshape(-1, 2)
+    speed = np.hypot(velocities_B[:, 0], velocities_B[:, 1])
+    gap = np.hypot(people_B[:, 0], people_B[:, 1])
+    walking = (speed >= params.yield_min_speed_mps) & (gap <= params.yield_range_m)
+    if not np.any(walking):
+        return v_mps
+    clearance = footprint_radius_m + params.yield_clearance_m
+    for u in np.linspace(v_mps, 0.0, params.yield_speed_steps):
+        if not any(meets(p, w, float(u), clearance, params.yield_horizon_s)
+                   for p, w in zip(people_B[walking], velocities_B[walking], strict=True)):
+            return float(u)
+    return 0.0
 
 
 def speed_cap(distance_m: float, params: SafetyParams) -> float:
@@ -89,8 +177,10 @@ def speed_cap(distance_m: float, params: SafetyParams) -> float:
 
 
 def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
-                 footprint_radius_m: float, params: SafetyParams) -> tuple[float, float, int]:
-    """The command after the safety layer, and which rule acted (0 none, 1 cap, 2 give way).
+                 footprint_radius_m: float, params: SafetyParams,
+                 velocities_B=None) -> tuple[float, float, int]:
+    """The command after the safety layer, and which rule acted (:data:`NONE`,
+    :data:`BRAKING_CAP`, :data:`GIVING_WAY`, :data:`YIELDING`).
 
     Args:
         v_mps, omega_radps: the follow law's command.
@@ -98,26 +188,42 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
         returns_B: (M, 2) every lidar return in B [m] (for the rear check).
         footprint_radius_m: the robot's footprint radius (from its model) [m].
         params: :class:`SafetyParams`.
+        velocities_B: (N, 2) the candidates' velocities over the ground in B's axes [m/s]
+            (a NaN one counts as standing); None (all unknown): everyone close ahead is
+            given way to, and rule 3 is off.
     """
     if not params.enabled:
-        return v_mps, omega_radps, 0
+        return v_mps, omega_radps, NONE
     people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
+    known = velocities_B is not None and np.shape(velocities_B) == people_B.shape
+    velocities_B = np.nan_to_num(np.asarray(velocities_B, dtype=float).reshape(-1, 2)) \
+        if known else np.zeros_like(people_B)
     half_width = footprint_radius_m + params.corridor_margin_m
-    ahead = people_B[in_corridor(people_B, half_width)]
-    if len(ahead) == 0:
-        return v_mps, omega_radps, 0
-    nearest = float(np.min(np.hypot(ahead[:, 0], ahead[:, 1])))
-    if nearest < params.give_way_distance_m and params.max_reverse_mps > 0.0:
-        returns_B = np.asarray(returns_B, dtype=float).reshape(-1, 2)
-        behind = returns_B[in_corridor(returns_B, half_width, ahead=False)]
-        rear_free = len(behind) == 0 or \
-            float(np.min(-behind[:, 0])) > footprint_radius_m + params.rear_clearance_m
-        if rear_free:
-            back = min(params.max_reverse_mps,
-                       params.give_way_gain * (params.give_way_distance_m - nearest))
-            return -back, omega_radps, 2
-    cap = speed_cap(nearest, params)
-    if v_mps <= cap:
-        return v_mps, omega_radps, 0
-    omega = 0.0 if nearest <= params.min_person_distance_m else omega_radps
-    return cap, omega, 1
+    ahead = in_corridor(people_B, half_width, footprint_radius_m=footprint_radius_m)
+    rule = NONE
+    if np.any(ahead):
+        gaps = np.hypot(people_B[:, 0], people_B[:, 1])
+        k = int(np.flatnonzero(ahead)[np.argmin(gaps[ahead])])
+        nearest = float(gaps[k])
+        approach = -float(velocities_B[k] @ people_B[k]) / max(nearest, 1e-9) if known \
+            else math.inf
+        if nearest < params.give_way_distance_m and params.max_reverse_mps > 0.0 \
+                and approach >= params.give_way_approach_mps:
+            returns_B = np.asarray(returns_B, dtype=float).reshape(-1, 2)
+            behind = returns_B[in_corridor(returns_B, half_width, ahead=False)]
+            rear_free = len(behind) == 0 or \
+                float(np.min(-behind[:, 0])) > footprint_radius_m + params.rear_clearance_m
+            if rear_free:
+                back = min(params.max_reverse_mps,
+                           params.give_way_gain * (params.give_way_distance_m - nearest))
+                return -back, omega_radps, GIVING_WAY
+        cap = speed_cap(nearest, params)
+        if v_mps > cap:
+            v_mps, rule = cap, BRAKING_CAP
+            if nearest <= footprint_radius_m + params.turn_clearance_m:
+                omega_radps = 0.0
+    if known:
+        slower = yield_speed(v_mps, people_B, velocities_B, footprint_radius_m, params)
+        if slower < v_mps:
+            v_mps, rule = slower, YIELDING
+    return v_mps, omega_radps, rule

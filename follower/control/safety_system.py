@@ -4,7 +4,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from follower.control.safety import SafetyParams, safe_command
-from follower.conventions import SCALAR_SIZE, VELOCITY_COMMAND_SIZE
+from follower.conventions import POSE_SIZE, SCALAR_SIZE, VELOCITY_COMMAND_SIZE, rotation_2d
+from follower.perception import people_motion
 from follower.perception.lidar_people import PEOPLE_SIZE, scan_points_B, unpack
 from follower.sensors.lidar import LidarParams, beam_angles
 
@@ -19,6 +20,8 @@ class SafetyLayer(LeafSystem):
         - velocity_command
         - people
         - scan
+        - people_motion
+        - pose_estimate
         output_ports:
         - velocity_command
         - safety_action
@@ -28,9 +31,13 @@ class SafetyLayer(LeafSystem):
     * ``velocity_command`` (input): ``[v_mps, omega_radps]`` from the follow law.
     * ``people``: the lidar's person candidates in B (``[count, x_m, y_m, width_m, ...]``).
     * ``scan``: the lidar's ranges [m] (for the rear check before backing off).
+    * ``people_motion``: the same candidates in W with their velocities
+      (:class:`~follower.perception.people_motion_system.PeopleMotion`).
+    * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W (odometry), to turn the
+      velocities into B's axes.
     * ``velocity_command`` (output): ``[v_mps, omega_radps]`` after
       :func:`~follower.control.safety.safe_command` (direct feedthrough).
-    * ``safety_action``: ``[rule]``, 0 none, 1 braking cap, 2 giving way.
+    * ``safety_action``: ``[rule]``, 0 none, 1 braking cap, 2 giving way, 3 yielding.
 
     Args:
         params: :class:`~follower.control.safety.SafetyParams`.
@@ -50,6 +57,10 @@ class SafetyLayer(LeafSystem):
             "velocity_command", BasicVector(VELOCITY_COMMAND_SIZE))
         self._people_input = self.DeclareVectorInputPort("people", BasicVector(PEOPLE_SIZE))
         self._scan_input = self.DeclareVectorInputPort("scan", lidar.num_beams)
+        self._people_motion_input = self.DeclareVectorInputPort(
+            "people_motion", BasicVector(people_motion.PEOPLE_MOTION_SIZE))
+        self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate",
+                                                                BasicVector(POSE_SIZE))
         self._velocity_command_output = self.DeclareVectorOutputPort(
             "velocity_command", BasicVector(VELOCITY_COMMAND_SIZE),
             lambda context, out: out.SetFromVector(self._apply(context)[:2]))
@@ -57,11 +68,21 @@ class SafetyLayer(LeafSystem):
             "safety_action", BasicVector(SCALAR_SIZE),
             lambda context, out: out.SetFromVector(self._apply(context)[2:]))
 
+    def _velocities_B(self, context, count: int) -> np.ndarray | None:
+        """The candidates' velocities in B's axes (None if they do not match ``people``)."""
+        moving = people_motion.unpack(self._people_motion_input.Eval(context))
+        heading = float(self._pose_estimate_input.Eval(context)[2])
+        if len(moving) != count or not np.isfinite(heading):
+            return None
+        return moving[:, 2:4] @ rotation_2d(heading)  # R^T v, row by row
+
     def _apply(self, context) -> np.ndarray:
         v, omega = self._velocity_command_input.Eval(context)
         points, hit = scan_points_B(self._scan_input.Eval(context), self._angles,
                                     self._lidar.max_range_m, self._mount)
+        people_B = unpack(self._people_input.Eval(context))[:, :2]
         v, omega, rule = safe_command(
-            float(v), float(omega), people_B=unpack(self._people_input.Eval(context))[:, :2],
-            returns_B=points[hit], footprint_radius_m=self._footprint, params=self._params)
+            float(v), float(omega), people_B=people_B, returns_B=points[hit],
+            footprint_radius_m=self._footprint, params=self._params,
+            velocities_B=self._velocities_B(context, len(people_B)))
         return np.array([v, omega, float(rule)])

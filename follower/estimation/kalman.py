@@ -111,11 +111,12 @@ def predict(
 
 
 def innovation(
-    x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray
+    x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray, h: np.ndarray = H
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Innovation ``y = z - H x`` and its covariance ``S = H P H^T + R``."""
-    y = np.asarray(z, dtype=float) - H @ x
-    S = H @ P @ H.T + R
+    """Innovation ``y = z - h x`` and its covariance ``S = h P h^T + R`` (``h``: the
+    position measurement :data:`H` unless given)."""
+    y = np.asarray(z, dtype=float) - h @ x
+    S = h @ P @ h.T + R
     return y, S
 
 
@@ -125,14 +126,15 @@ def mahalanobis_squared(y: np.ndarray, S: np.ndarray) -> float:
 
 
 def update(
-    x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray
+    x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray, h: np.ndarray = H
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Measurement update with ``H`` (Joseph form; returns new arrays)."""
-    y, S = innovation(x, P, z, R)
-    PHt = P @ H.T
+    """Measurement update with ``h`` (:data:`H`, the position, unless given; e.g. ``I`` for
+    position and velocity); Joseph form; returns new arrays."""
+    y, S = innovation(x, P, z, R, h)
+    PHt = P @ h.T
     # K = P H^T S^-1, computed as (S^-1 H P^T)^T = solve(S, H P)^T since S and P are symmetric.
     K = np.linalg.solve(S, PHt.T).T
     x_new = x + K @ y
-    I_KH = np.eye(STATE_SIZE) - K @ H
+    I_KH = np.eye(STATE_SIZE) - K @ h
     P_new = I_KH @ P @ I_KH.T + K @ R @ K.T
     return x_new, 0.5 * (P_new + P_new.T)

@@ -29,8 +29,21 @@ person candidate (``people_W``): a live track (TRACKING or COASTING) whose last 
 confirmation is at most ``max_lidar_only_s`` old is updated from the candidate near its
 prediction, when exactly one lies within ``lidar_ambiguity_radius_m`` and it passes the gate
 (with ``R = lidar_sigma_m^2 I``). Two candidates there (a passer-by beside the target) give
-no update, and the lidar never starts or re-acquires a track: identity comes only from the
-marker. Past ``max_lidar_only_s`` without the marker the track coasts and is lost as above.
+no update, and neither does a lone candidate in front of the prediction on its line of
+sight (``lidar_occluder_margin_m`` nearer, within ``lidar_occluder_half_width_m`` of the
+line: a passer-by stepping between robot and target hides the target from the lidar as from
+the camera, and would otherwise be the one candidate near the prediction). With the candidates'
+velocities (``people_velocity_W``, :mod:`follower.perception.people_motion`): a coasting
+track (not updated at the last step) is picked up again only by a candidate that moves like
+it, within ``lidar_velocity_gate_mps`` of its velocity (a passer-by crossing its way after
+hiding the target is not it; a track updated at every step follows the target through a
+turn on the spot, whose velocity reverses); and of two or more candidates near the
+prediction of a track walking at ``lidar_static_min_speed_mps`` or more, those slower than
+``lidar_standing_speed_mps`` are not it (a pillar as thin as a person, someone standing by
+the path: walking past them is not ambiguous). With ``lidar_velocity_sigma_mps`` > 0 the
+update measures the candidate's velocity too. The lidar never starts or re-acquires a
+track: identity comes only from the marker. Past ``max_lidar_only_s`` without the marker
+the track coasts and is lost as above.
 ``TrackState.source`` says which sensor updated the track at each step (UpdateSource).
 
 While WAITING the estimate sits ``reference_distance_m`` straight ahead of the robot with
@@ -153,6 +166,37 @@ def _is_finite(values) -> bool:
     return bool(np.all(np.isfinite(np.asarray(values, dtype=float))))
 
 
+def standing_and_off(velocity_W: np.ndarray, track_velocity, params
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Masks of the candidates whose (known) velocity says they stand while the track walks,
+    and of those off the track's velocity by more than the gate (module docstring)."""
+    velocity_W = np.asarray(velocity_W, dtype=float).reshape(-1, 2)
+    track = np.asarray(track_velocity, dtype=float)
+    known = np.all(np.isfinite(velocity_W), axis=1)
+    speed = np.hypot(velocity_W[:, 0], velocity_W[:, 1])
+    walking = float(np.hypot(track[0], track[1])) >= params.lidar_static_min_speed_mps
+    standing = known & walking & (speed < params.lidar_standing_speed_mps)
+    off = known & (np.hypot(velocity_W[:, 0] - track[0], velocity_W[:, 1] - track[1])
+                   > params.lidar_velocity_gate_mps)
+    return standing, off
+
+
+def occluders(people_W: np.ndarray, target_xy: np.ndarray, robot_xy: np.ndarray,
+              margin_m: float, half_width_m: float) -> np.ndarray:
+    """Mask of the candidates that hide ``target_xy`` from ``robot_xy``: at least ``margin_m``
+    nearer than it and within ``half_width_m`` of the line of sight to it."""
+    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
+    sight = np.asarray(target_xy, dtype=float) - np.asarray(robot_xy, dtype=float)
+    length = float(np.hypot(sight[0], sight[1]))
+    if not length > 1e-9:
+        return np.zeros(len(people_W), dtype=bool)
+    unit = sight / length
+    rel = people_W - np.asarray(robot_xy, dtype=float)
+    along = rel @ unit
+    across = np.abs(rel[:, 0] * unit[1] - rel[:, 1] * unit[0])
+    return (along > 0.0) & (along <= length - margin_m) & (across <= half_width_m)
+
+
 class TrackManager:
     """The tracker's step function over a :class:`TrackState` (pure; see module docstring)."""
 
@@ -196,13 +240,15 @@ class TrackManager:
         pose: Sequence[float],
         measurement: Sequence[float],
         people_W=None,
+        people_velocity_W=None,
     ) -> tuple[TrackState, StepReport]:
         """Advances the track to ``time_s`` using ``measurement`` (conventions layout).
 
         ``pose`` is the robot pose ``[x, y, h]`` at ``time_s``. ``people_W`` (optional, (N, 2))
         are the lidar's person candidates in ``W`` at ``time_s``: while the marker gives no
         accepted measurement, a live track is updated from the one candidate near its
-        prediction (module docstring). Returns a new state (the input is not modified) and
+        prediction (module docstring); ``people_velocity_W`` (optional, (N, 2), NaN rows
+        unknown) are their velocities. Returns a new state (the input is not modified) and
         a report of what happened to the measurement.
         """
         p = self.params
@@ -290,7 +336,8 @@ class TrackManager:
             self._predict_to(s, time_s)
             if not accepted and people_W is not None and p.lidar_updates and \
                     time_s - s.last_marker_s <= p.max_lidar_only_s + _TIME_TOLERANCE_S:
-                accepted = self._lidar_update(s, np.asarray(people_W, dtype=float), time_s)
+                accepted = self._lidar_update(s, np.asarray(people_W, dtype=float), time_s,
+                                              pose_now[:2], people_velocity_W)
             if accepted:
                 s.status = TrackStatus.TRACKING
             elif (
@@ -333,22 +380,40 @@ class TrackManager:
             return True
         return mahalanobis_sq <= p.gate_mahalanobis_sq
 
-    def _lidar_update(self, s: TrackState, people_W: np.ndarray, time_s: float) -> bool:
+    def _lidar_update(self, s: TrackState, people_W: np.ndarray, time_s: float,
+                      robot_xy: np.ndarray, people_velocity_W=None) -> bool:
         """Updates ``s`` (predicted to ``time_s``) from the one lidar candidate near it."""
         p = self.params
         if people_W.size == 0:
             return False
         people_W = people_W.reshape(-1, 2)
-        people_W = people_W[np.all(np.isfinite(people_W), axis=1)]
-        near = people_W[np.linalg.norm(people_W - s.mean[:2], axis=1)
-                        <= p.lidar_ambiguity_radius_m]
-        if len(near) != 1:  # none, or ambiguous: identity comes from the marker only
+        velocity = np.full_like(people_W, np.nan)
+        if people_velocity_W is not None and np.shape(people_velocity_W) == people_W.shape:
+            velocity = np.asarray(people_velocity_W, dtype=float)
+        finite = np.all(np.isfinite(people_W), axis=1)
+        people_W, velocity = people_W[finite], velocity[finite]
+        close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
+        standing, off = standing_and_off(velocity, s.mean[2:], p)
+        if s.status == TrackStatus.COASTING:
+            close &= ~off  # picked up again after a gap: it must move like the track
+        if np.count_nonzero(close) > 1:
+            close &= ~standing  # walking past a pillar or someone standing: not them
+        if np.count_nonzero(close) != 1:  # none, or ambiguous: identity from the marker only
             return False
+        near, near_velocity = people_W[close][0], velocity[close][0]
+        if occluders(near[None, :], s.mean[:2], robot_xy, p.lidar_occluder_margin_m,
+                     p.lidar_occluder_half_width_m)[0]:
+            return False  # someone in front of the target, hiding it: not the target
         R = np.eye(2) * p.lidar_sigma_m**2
-        y, d2 = self.gate_distance(s, near[0], R)
+        y, d2 = self.gate_distance(s, near, R)
         if not self.in_gate(y, d2):
             return False
-        s.mean, s.covariance = kalman.update(s.mean, s.covariance, near[0], R)
+        if p.lidar_velocity_sigma_mps > 0.0 and np.all(np.isfinite(near_velocity)):
+            R4 = np.diag([p.lidar_sigma_m**2] * 2 + [p.lidar_velocity_sigma_mps**2] * 2)
+            s.mean, s.covariance = kalman.update(s.mean, s.covariance,
+                                                 np.r_[near, near_velocity], R4, np.eye(4))
+        else:
+            s.mean, s.covariance = kalman.update(s.mean, s.covariance, near, R)
         s.last_seen_s = time_s
         s.last_seen_state = s.mean.copy()
         s.source = UpdateSource.LIDAR

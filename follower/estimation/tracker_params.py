@@ -63,6 +63,23 @@ class TrackerParams:
         max_lidar_only_s: the lidar keeps the track up to this long [s] after the last
             marker confirmation; then the track coasts and is lost (identity comes only from
             the marker).
+        lidar_occluder_margin_m: a candidate at least this much nearer the robot than the
+            prediction, within ``lidar_occluder_half_width_m`` of its line of sight, is
+            someone passing in front of the target (who hides it from the lidar too): no
+            lidar update that step [m].
+        lidar_static_min_speed_mps: a track moving at least this fast is none of the
+            standing candidates (a pillar as thin as a person, someone standing): they are
+            left out of its lidar update and do not make the gate ambiguous [m/s].
+        lidar_standing_speed_mps: a candidate slower than this stands [m/s].
+        lidar_velocity_sigma_mps: a lidar update with the candidate's velocity known also
+            measures the velocity, with this noise (1 sigma) [m/s]; 0: position only. The
+            measured velocity is the average over 0.3-0.6 s (people_motion), a few cm/s
+            noisy but late in a turn: 0.3 m/s. Without it a person who turns round on the
+            spot is lost (the prediction runs on; tests/estimation/test_tracker_lidar.py).
+        lidar_velocity_gate_mps: a candidate whose velocity differs from the track's by
+            more than this is someone else (a passer-by crossing its way) [m/s].
+        lidar_occluder_half_width_m: how far from the line of sight a body still hides the
+            target [m] (two body radii: bob's 0.25 m covers half of alice's 0.4 m width).
     """
 
     period_s: float = 0.1
@@ -84,6 +101,12 @@ class TrackerParams:
     lidar_sigma_m: float = 0.1
     lidar_ambiguity_radius_m: float = 0.8
     max_lidar_only_s: float = 10.0
+    lidar_occluder_margin_m: float = 0.35
+    lidar_occluder_half_width_m: float = 0.4
+    lidar_static_min_speed_mps: float = 0.4
+    lidar_standing_speed_mps: float = 0.25
+    lidar_velocity_gate_mps: float = 1.2
+    lidar_velocity_sigma_mps: float = 0.3
 
     def validate(self) -> None:
         """Raises ValueError naming the first bad field.
@@ -96,7 +119,10 @@ class TrackerParams:
         ``max_coast_time_s`` [0.01, 3600], ``lost_extrapolation_s`` [0, 60],
         ``reference_distance_m`` [0.1, 10], ``camera_offset_m`` within 10 m,
         ``lidar_sigma_m`` [1e-3, 10], ``lidar_ambiguity_radius_m`` [0, 10],
-        ``max_lidar_only_s`` [0, 600].
+        ``max_lidar_only_s`` [0, 600], ``lidar_occluder_margin_m`` and
+        ``lidar_occluder_half_width_m``, ``lidar_static_min_speed_mps``,
+        ``lidar_standing_speed_mps``, ``lidar_velocity_gate_mps`` and
+        ``lidar_velocity_sigma_mps`` [0, 10].
         """
         from follower.ranges import Range, check_ranges
 
@@ -118,6 +144,12 @@ class TrackerParams:
             "lidar_sigma_m": Range(1e-3, 10.0),
             "lidar_ambiguity_radius_m": Range(0.0, 10.0),
             "max_lidar_only_s": Range(0.0, 600.0),
+            "lidar_occluder_margin_m": Range(0.0, 10.0),
+            "lidar_occluder_half_width_m": Range(0.0, 10.0),
+            "lidar_static_min_speed_mps": Range(0.0, 10.0),
+            "lidar_standing_speed_mps": Range(0.0, 10.0),
+            "lidar_velocity_gate_mps": Range(0.0, 10.0),
+            "lidar_velocity_sigma_mps": Range(0.0, 10.0),
         })
         positive = (
             "period_s",

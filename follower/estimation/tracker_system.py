@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from follower.conventions import MEASUREMENT_SIZE, POSE_SIZE, SCALAR_SIZE, rotation_2d
+from follower.conventions import MEASUREMENT_SIZE, POSE_SIZE, SCALAR_SIZE
 from follower.estimation.target_tracker import TrackerParams, TrackManager, TrackState
-from follower.perception.lidar_people import PEOPLE_SIZE, unpack
+from follower.perception.people_motion import PEOPLE_MOTION_SIZE, unpack
 
 __all__ = ["TargetTracker", "TrackerParams"]
 
@@ -21,7 +21,7 @@ class TargetTracker(LeafSystem):
         input_ports:
         - measurement
         - pose_estimate
-        - people (optional)
+        - people_motion (optional)
         output_ports:
         - target_estimate
         - target_covariance
@@ -33,9 +33,10 @@ class TargetTracker(LeafSystem):
 
     * ``measurement``: ``[valid, range_m, bearing_rad, stamp_s]`` from the marker detector.
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of ``B`` in ``W`` (odometry).
-    * ``people`` (optional): the lidar's person candidates in ``B``, ``[count, x_m, y_m,
-      width_m, ...]`` (:mod:`follower.perception.lidar_people`); converted into ``W`` with
-      the pose at the update. Unconnected: the marker alone updates the track.
+    * ``people_motion`` (optional): the lidar's person candidates in ``W`` with their
+      velocities, ``[count, x_m, y_m, vx_mps, vy_mps, ...]``
+      (:class:`~follower.perception.people_motion_system.PeopleMotion`). Unconnected: the
+      marker alone updates the track.
     * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W``.
     * ``target_covariance``: the 4x4 covariance of ``target_estimate``, row-major (16)
       [m^2, m^2/s, m^2/s^2].
@@ -76,7 +77,8 @@ class TargetTracker(LeafSystem):
             "measurement", BasicVector(MEASUREMENT_SIZE))
         self._pose_estimate_input = self.DeclareVectorInputPort(
             "pose_estimate", BasicVector(POSE_SIZE))
-        self._people_input = self.DeclareVectorInputPort("people", BasicVector(PEOPLE_SIZE))
+        self._people_motion_input = self.DeclareVectorInputPort(
+            "people_motion", BasicVector(PEOPLE_MOTION_SIZE))
 
         self._mean_index = self.DeclareDiscreteState(initial.mean)
         self._covariance_index = self.DeclareDiscreteState(initial.covariance.ravel())
@@ -116,22 +118,22 @@ class TargetTracker(LeafSystem):
             context.get_discrete_state(self._bookkeeping_index).value(),
         )
 
-    def _people_W(self, context, pose) -> np.ndarray | None:
-        if not self._people_input.HasValue(context):
+    def _people_motion(self, context) -> np.ndarray | None:
+        if not self._people_motion_input.HasValue(context):
             return None
-        people_B = unpack(self._people_input.Eval(context))[:, :2]
-        pose = np.asarray(pose, dtype=float)
-        return pose[:2] + people_B @ rotation_2d(float(pose[2])).T
+        return unpack(self._people_motion_input.Eval(context))
 
     def _update(self, context, discrete_state):
         state = self.read_state(context)
         pose = self._pose_estimate_input.Eval(context)
+        people = self._people_motion(context)
         new_state, _ = self._manager.step(
             state,
             time_s=context.get_time(),
             pose=pose,
             measurement=self._measurement_input.Eval(context),
-            people_W=self._people_W(context, pose),
+            people_W=None if people is None else people[:, :2],
+            people_velocity_W=None if people is None else people[:, 2:],
         )
         discrete_state.get_mutable_vector(self._mean_index).SetFromVector(new_state.mean)
         discrete_state.get_mutable_vector(self._covariance_index).SetFromVector(

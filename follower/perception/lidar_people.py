@@ -52,6 +52,8 @@ class LidarPeopleParams:
         min_width_m: narrowest candidate [m].
         max_width_m: widest candidate [m].
         max_concavity_m: how far the middle of a cluster may lie behind its chord [m].
+        motion_window_s: candidates' velocities are measured against a scan one to two of
+            these back (:mod:`follower.perception.people_motion`) [s].
     """
 
     cluster_gap_m: float = 0.12
@@ -60,10 +62,15 @@ class LidarPeopleParams:
     min_width_m: float = 0.15
     max_width_m: float = 0.65
     max_concavity_m: float = 0.03
+    motion_window_s: float = 0.3
 
     def validate(self) -> None:
         """Raises ValueError naming the field; ranges: the gap, widths and concavity in
-        [0, 5] m, ``gap_beams`` in [0, 50], ``min_points`` in [1, 100]."""
+        [0, 5] m, ``gap_beams`` in [0, 50], ``min_points`` in [1, 100],
+        ``motion_window_s`` in [0.01, 10] s."""
+        if not (math.isfinite(self.motion_window_s) and 0.01 <= self.motion_window_s <= 10.0):
+            raise ValueError(f"LidarPeopleParams.motion_window_s must be in [0.01, 10], got "
+                             f"{self.motion_window_s}")
         for name, high in (("cluster_gap_m", 5.0), ("gap_beams", 50.0), ("min_width_m", 5.0),
                            ("max_width_m", 5.0), ("max_concavity_m", 5.0)):
             value = getattr(self, name)

@@ -63,7 +63,11 @@ class VfhParams:
     Attributes:
         map_radius_m: r_map, radius of the active window around the robot [m].
         cell_size_m: side of a grid cell [m].
-        sector_deg: alpha, sector width [deg]; 360 / alpha must be an integer.
+        sector_deg: alpha, sector width [deg]; 360 / alpha must be an integer. 5 deg (the
+            thesis: 15): once the obstacles are enlarged by the robot's radius and the
+            safety distance, a 1 m door leaves a free arc of ~10-20 deg within 1 m of it,
+            which 15 deg sectors rarely show as a valley (doorway sweep, 12 variants: 58 %
+            success at 15 deg, 100 % at 5 deg).
         robot_radius_m: r_rob, radius of the robot's footprint [m]; the follow diagram sets it
             from the robot model (a scene cannot).
         safety_distance_m: d_safety, extra clearance added to the robot radius [m].
@@ -71,7 +75,8 @@ class VfhParams:
         certainty_max: cap on a cell's certainty (returns counted per cell) [1].
         tau_low: lower hysteresis threshold on H_k (below: free) [1].
         tau_high: upper hysteresis threshold on H_k (above: blocked) [1].
-        s_max_sectors: s_max, valleys at least this wide are wide [sectors].
+        s_max_sectors: s_max, valleys at least this wide are wide [sectors] (18 x 5 deg: the
+            thesis's 90 deg, 6 x 15 deg).
         mu1: cost weight of the distance to the target direction [1].
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
@@ -81,14 +86,14 @@ class VfhParams:
 
     map_radius_m: float = 3.0
     cell_size_m: float = 0.1
-    sector_deg: float = 15.0
+    sector_deg: float = 5.0
     robot_radius_m: float = 0.3
     safety_distance_m: float = 0.1
     magnitude_a: float = 10.0
     certainty_max: int = 3
     tau_low: float = 40.0
     tau_high: float = 80.0
-    s_max_sectors: int = 6
+    s_max_sectors: int = 18
     mu1: float = 5.0
     mu2: float = 2.0
     mu3: float = 2.0

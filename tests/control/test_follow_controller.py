@@ -140,14 +140,14 @@ def test_speed_factor_scales_v_within_0_1(factor, scale):
 
 
 def test_feed_forward_adds_the_targets_forward_speed():
-    v, _, _ = step(d=1.0, forward=0.6)
-    np.testing.assert_allclose(v, 0.6)
+    v, _, _ = step(d=1.0, forward=0.45)  # under the braking cap at the reference
+    np.testing.assert_allclose(v, 0.45)
     v, _, _ = step(d=1.5, forward=0.6)
     np.testing.assert_allclose(v, KP_D * (0.5 - E0_D) + 0.6)
     # A target coming towards the robot counts as still (no feed-forward backwards).
     assert step(d=1.0, forward=-0.8)[0] == 0.0
     # Switched off: no feed-forward.
-    assert step(d=1.0, forward=0.6, params=FollowParams(velocity_feedforward=False))[0] == 0.0
+    assert step(d=1.0, forward=0.45, params=FollowParams(velocity_feedforward=False))[0] == 0.0
     # Never beyond the top speed.
     assert step(d=5.0, forward=2.0)[0] == P.distance_pid.output_limit
 
@@ -155,6 +155,7 @@ def test_feed_forward_adds_the_targets_forward_speed():
 def test_feed_forward_is_scaled_by_the_speed_factor_and_heading_term():
     v, _, _ = step(d=1.0, phi=0.5, forward=0.6, speed_factor=0.5)
     np.testing.assert_allclose(v, 0.6 * 0.5 * math.cos(0.5))
+    assert v < math.sqrt(2 * P.braking_decel_mps2 * P.braking_margin_m)  # (under the cap)
 
 
 def test_waiting_stands_still_whatever_it_is_told():
@@ -324,8 +325,9 @@ def test_being_held_back_by_the_planner_does_not_wind_up_the_distance_integral()
 
 
 def test_standing_too_close_does_not_wind_up_the_distance_integral():
-    # The plain braking curve (it sets the distance the robot settles at behind a walker).
-    params = FollowParams(target_decel_mps2=0.0)
+    # The plain braking curve with a 0.2 m margin (it sets the distance the robot settles at
+    # behind a 0.8 m/s walker: the reference).
+    params = FollowParams(target_decel_mps2=0.0, braking_margin_m=0.2)
 
     def lag_after_walking_off(stand_s):
         memory, target, robot = follow_a_point_target(
@@ -368,9 +370,67 @@ def test_the_braking_cap_leaves_room_for_the_target_s_own_stop():
     np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
                                             + a / a_t * 2.0**2))
     # At the reference the robot may keep the pace of a walker (no cap-induced lag) ...
-    v, _, _ = step(d=1.0, phi=0.0, forward=1.2, params=params)
-    assert v >= 1.2 - 1e-9
-    assert step(d=1.0, phi=0.0, forward=1.2)[0] < 1.0  # (the default, a_t = 0, lags)
+    v, _, _ = step(d=1.0, phi=0.0, forward=1.0, params=params)
+    assert v >= 1.0 - 1e-9
+    assert step(d=1.0, phi=0.0, forward=1.0)[0] < 0.6  # (the default, a_t = 0, lags)
     # ... but not of a target that stopped: then the cap is the plain braking curve.
     v, _, _ = step(d=0.9, phi=0.0, forward=0.0, params=params)
     np.testing.assert_allclose(v, 0.0, atol=1e-12)
+
+
+def test_bearing_feed_forward_adds_the_line_of_sight_rate_only_while_the_way_is_free():
+    memory = FollowMemory()
+    _, omega, _ = follow_step(distance_m=1.0, bearing_rad=0.0, status=TRACKING,
+                              steering_rad=0.0, free_way=True, speed_factor=1.0, memory=memory,
+                              params=P, line_of_sight_rate_radps=0.4)
+    assert omega == pytest.approx(0.4)
+    _, omega, _ = follow_step(distance_m=1.0, bearing_rad=0.0, status=TRACKING,
+                              steering_rad=0.0, free_way=True, speed_factor=1.0, memory=memory,
+                              params=P, line_of_sight_rate_radps=9.0)
+    assert omega == P.bearing_pid.output_limit  # clipped to the PID's limit
+    # Steering round an obstacle: the planner's direction alone.
+    _, omega, _ = follow_step(distance_m=2.0, bearing_rad=0.0, status=TRACKING,
+                              steering_rad=0.3, free_way=False, speed_factor=1.0,
+                              memory=memory, params=P, line_of_sight_rate_radps=0.4)
+    assert omega == pytest.approx(KP_B * (0.3 - E0_B))
+    # Searching for a lost target (going to where it was last seen): no feed-forward.
+    _, omega, _ = follow_step(distance_m=3.0, bearing_rad=0.0, status=LOST,
+                              steering_rad=0.0, free_way=True, speed_factor=1.0,
+                              memory=memory, params=P, line_of_sight_rate_radps=0.4)
+    assert omega == 0.0
+
+
+def circle_follow(params, radius_m=3.0, speed_mps=0.9, duration_s=40.0, dt=0.1):
+    """A perfect estimate of a target walking a circle (CCW), a unicycle robot starting 1 m
+    behind it; returns the bearings of the last half."""
+    w = speed_mps / radius_m
+    gap = 1.0 / radius_m  # 1 m of arc behind
+    pose = np.array([radius_m * math.cos(-gap), radius_m * math.sin(-gap), math.pi / 2 - gap])
+    memory, bearings = FollowMemory(), []
+    for k in range(int(duration_s / dt)):
+        a = w * k * dt
+        target = radius_m * np.array([math.cos(a), math.sin(a)])
+        velocity = speed_mps * np.array([-math.sin(a), math.cos(a)])
+        rel = target - pose[:2]
+        phi = math.atan2(rel[1], rel[0]) - pose[2]
+        phi = math.atan2(math.sin(phi), math.cos(phi))
+        d = math.hypot(*rel) * math.cos(phi)
+        rate = (rel[0] * velocity[1] - rel[1] * velocity[0]) / (rel @ rel)
+        forward = velocity @ [math.cos(pose[2]), math.sin(pose[2])]
+        v, omega, memory = follow_step(
+            distance_m=d, bearing_rad=phi, status=TRACKING, steering_rad=0.0, free_way=True,
+            speed_factor=1.0, memory=memory, params=params, target_forward_speed_mps=forward,
+            line_of_sight_rate_radps=rate, range_m=math.hypot(*rel))
+        pose = pose + dt * np.array([v * math.cos(pose[2]), v * math.sin(pose[2]), omega])
+        if k * dt > duration_s / 2:
+            bearings.append(phi)
+    return np.array(bearings)
+
+
+def test_on_a_circle_the_bearing_feed_forward_removes_the_lag_to_the_side_of_the_turn():
+    # Without it, P control holds the turn rate v / R with a steady bearing error of
+    # about v / (R Kp) (0.9 / (3 * 2) = 0.15 rad, less the dead band), to the left (CCW).
+    lagging = circle_follow(FollowParams(bearing_feedforward=False))
+    assert 0.1 < np.mean(lagging) < 0.2
+    fed = circle_follow(FollowParams())
+    assert abs(np.mean(fed)) < 0.2 * np.mean(lagging)

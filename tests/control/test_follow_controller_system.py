@@ -122,6 +122,7 @@ def test_one_update_matches_the_pure_law(case):
         steering_rad=inputs.get("steering", 0.0), free_way=inputs.get("free_way", 1.0) > 0.5,
         speed_factor=inputs.get("speed_factor", 1.0), memory=memory, params=dut.params,
         target_forward_speed_mps=vx * math.cos(h) + vy * math.sin(h),
+        line_of_sight_rate_radps=((x - xr) * vy - (y - yr) * vx) / ((x - xr) ** 2 + (y - yr) ** 2),
         range_m=math.hypot(x - xr, y - yr))
     np.testing.assert_allclose(command, [v, omega], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(new_memory, memory_vector(expected), rtol=1e-12, atol=1e-15)
@@ -134,6 +135,12 @@ def test_feed_forward_is_the_targets_velocity_along_the_heading():
     velocity = 0.8 * np.array([math.cos(h + math.pi / 3), math.sin(h + math.pi / 3)])
     dut, context = make(distance_bearing=(1.0, 0.0), target=(math.cos(h), math.sin(h), *velocity),
                         pose=(0.0, 0.0, h))
+    command, _ = update(dut, context)
+    # The bearing feed-forward: the line of sight (1 m long) turns at the velocity's
+    # component across it over the range, 0.8 sin(60 deg) / 1 m.
+    np.testing.assert_allclose(command, [0.4, 0.8 * math.sin(math.pi / 3)], atol=1e-12)
+    dut, context = make(FollowParams(bearing_feedforward=False), distance_bearing=(1.0, 0.0),
+                        target=(math.cos(h), math.sin(h), *velocity), pose=(0.0, 0.0, h))
     command, _ = update(dut, context)
     np.testing.assert_allclose(command, [0.4, 0.0], atol=1e-12)
 
@@ -187,6 +194,7 @@ def test_repeated_updates_match_iterating_the_pure_law():
         v, omega, memory = follow_step(distance_m=2.0, bearing_rad=0.2, status=TRACKING,
                                        steering_rad=0.0, free_way=True, speed_factor=1.0,
                                        memory=memory, params=p, target_forward_speed_mps=0.3,
+                                       line_of_sight_rate_radps=-0.4 * 0.3 / (2.0**2 + 0.4**2),
                                        range_m=math.hypot(2.0, 0.4))
     np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [v, omega])
     np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(),

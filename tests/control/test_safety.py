@@ -3,7 +3,15 @@
 import numpy as np
 import pytest
 
-from follower.control.safety import SafetyParams, safe_command, speed_cap
+from follower.control.safety import (
+    SafetyParams,
+    in_corridor,
+    meets,
+    nearest_ahead,
+    safe_command,
+    speed_cap,
+    yield_speed,
+)
 
 P = SafetyParams()
 FOOT = 0.31
@@ -48,16 +56,82 @@ def test_people_beside_the_path_or_behind_do_not_brake():
 
 def test_giving_way_backs_off_when_the_rear_is_free_and_stands_when_not():
     v, omega, rule = safe_command(0.0, 0.3, people_B=[[0.45, 0.0]], returns_B=[[0.45, 0.0]],
-                                  footprint_radius_m=FOOT, params=P)
+                                  footprint_radius_m=FOOT, params=P, velocities_B=[[-0.5, 0.0]])
     assert rule == 2 and v == pytest.approx(-min(P.max_reverse_mps, 1.5 * 0.15))
     assert omega == 0.3
     wall_behind = [[0.45, 0.0], [-0.6, 0.05]]
     v, omega, rule = safe_command(0.5, 0.3, people_B=[[0.45, 0.0]], returns_B=wall_behind,
-                                  footprint_radius_m=FOOT, params=P)
+                                  footprint_radius_m=FOOT, params=P, velocities_B=[[-0.5, 0.0]])
+    assert (v, omega, rule) == (0.0, 0.3, 1)  # outside the turning circle: it may turn
+
+
+def test_someone_standing_close_is_not_given_way_to_and_the_robot_may_turn_away():
+    # A person (or a pillar as thin as one) 0.45 m ahead who does not move: stop, keep turning.
+    v, omega, rule = safe_command(0.5, 0.3, people_B=[[0.45, 0.0]], returns_B=[[0.45, 0.0]],
+                                  footprint_radius_m=FOOT, params=P, velocities_B=[[0.0, 0.0]])
+    assert (v, omega, rule) == (0.0, 0.3, 1)
+    # Inside the turning circle (footprint + turn clearance) the turn stops too.
+    close = FOOT + P.turn_clearance_m - 0.01
+    v, omega, rule = safe_command(0.5, 0.3, people_B=[[close, 0.0]], returns_B=[[close, 0.0]],
+                                  footprint_radius_m=FOOT, params=P, velocities_B=[[0.0, 0.0]])
     assert (v, omega, rule) == (0.0, 0.0, 1)
+
+
+def test_nearest_ahead():
+    assert nearest_ahead([[0.8, 0.1], [0.6, 0.9], [-0.4, 0.0]], 0.46) == pytest.approx(
+        np.hypot(0.8, 0.1))
+    assert nearest_ahead(np.zeros((0, 2)), 0.46) == np.inf
+
+
+def test_unknown_velocities_count_as_standing():
+    person = [[0.45, 0.0]]
+    assert safe_command(0.5, 0.3, people_B=person, returns_B=person, footprint_radius_m=FOOT,
+                        params=P, velocities_B=[[np.nan, np.nan]]) == (0.0, 0.3, 1)
+
+
+def test_meets_is_the_closest_approach_of_straight_motions():
+    # A crossing at 1.2 m/s from 1.3 m to the left, 1.3 m ahead: at 1.2 m/s the robot
+    # arrives where he crosses as he does; standing, he passes 1.3 m ahead.
+    assert meets([1.3, 1.3], [0.0, -1.2], 1.2, 0.46, 1.5)
+    assert not meets([1.3, 1.3], [0.0, -1.2], 0.0, 0.46, 1.5)
+    # Beyond the horizon it does not count; at tau = 0 the current gap does.
+    assert not meets([3.0, 0.0], [-1.0, 0.0], 0.0, 0.46, 1.5)
+    assert meets([3.0, 0.0], [-1.0, 0.0], 0.0, 0.46, 3.0)
+    assert meets([0.3, 0.0], [1.0, 0.0], 0.0, 0.46, 1.5)
+
+
+def test_the_robot_yields_to_someone_crossing_its_path():
+    person, velocity = [[1.3, 1.3]], [[0.0, -1.2]]
+    v = yield_speed(0.9, person, velocity, FOOT, P)
+    assert 0.0 < v < 0.9
+    assert not meets(person[0], velocity[0], v, FOOT + P.yield_clearance_m, P.yield_horizon_s)
+    v_cmd, omega, rule = safe_command(0.9, 0.1, people_B=person, returns_B=person,
+                                      footprint_radius_m=FOOT, params=P, velocities_B=velocity)
+    assert (v_cmd, omega, rule) == (v, 0.1, 3)
+    # Someone walking away ahead, a standing person beside the path, or velocities unknown:
+    # no yielding.
+    for people, vel in (([[1.5, 0.0]], [[0.9, 0.0]]), ([[1.0, 0.7]], [[0.0, 0.0]])):
+        assert yield_speed(0.9, people, vel, FOOT, P) == 0.9
+    assert safe_command(0.9, 0.0, people_B=person, returns_B=person, footprint_radius_m=FOOT,
+                        params=P) == (0.9, 0.0, 0)
 
 
 def test_disabled_passes_through():
     assert safe_command(2.0, 1.0, people_B=[[0.3, 0.0]], returns_B=[[0.3, 0.0]],
                         footprint_radius_m=FOOT, params=SafetyParams(enabled=False)) == \
         (2.0, 1.0, 0)
+
+
+def test_beside_the_robot_in_the_margin_is_passed_not_driven_into():
+    # In the footprint's band: ahead at any angle. In the margin (0.31-0.46 m aside): only
+    # within 45 deg of the heading.
+    mask = in_corridor([[0.2, -0.25], [0.2, -0.42], [0.6, -0.42], [0.1, 0.5]], 0.46,
+                       footprint_radius_m=FOOT)
+    assert mask.tolist() == [True, False, True, False]
+    # A pillar 0.47 m off the base, beside it on the right: the robot may drive on.
+    pillar = [[0.2, -0.42]]
+    assert safe_command(0.5, 0.0, people_B=pillar, returns_B=pillar, footprint_radius_m=FOOT,
+                        params=P) == (0.5, 0.0, 0)
+    ahead = [[0.45, -0.2]]
+    assert safe_command(0.5, 0.0, people_B=ahead, returns_B=ahead, footprint_radius_m=FOOT,
+                        params=P, velocities_B=[[0.0, 0.0]]) == (0.0, 0.0, 1)

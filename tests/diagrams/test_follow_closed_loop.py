@@ -101,12 +101,13 @@ def test_same_seed_gives_an_identical_recording(tmp_path):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "limitation: when the followed person stops dead (scenes/empty.yaml, ~15.8 s, walking "
-    "0.8 m/s) the robot still closes in to ~0.71 m (walking, it keeps ~1.06 m): the "
-    "constant-velocity Kalman needs ~0.5 s to believe she stopped and braking at the "
-    "1.5 m/s^2 limit takes 0.2 m; the braking cap, the fresh geometry and running detector, "
-    "tracker and controller one plant step apart took it from 0.51 m. "
-    "Stopping at > 0.8 m needs a longer follow distance or a detector/tracker with less lag"))
+    "limitation: the braking cap trades the distance kept behind a walker against the "
+    "distance kept after a dead stop (scenes/empty.yaml, the path ends at ~15.8 s at "
+    "0.8 m/s with no slowing down): with a 0.2 m margin it walks at 1.06 m and stops at "
+    "0.71 m, with the default 0.1 m it walks at 1.16 m and stops at 0.81 m. A person who "
+    "slows down over a second (scenes/person_stops.yaml) is stood behind at >= 0.89 m in "
+    "every variant of a 14-run sweep. Both at once need a tracker that sees the stop "
+    "sooner than ~0.5 s"))
 def test_when_the_person_stops_the_robot_stops_near_the_reference(tmp_path):
     scene = load_scene(ROOT / "scenes" / "empty.yaml")
     result, _ = run_scene(scene, duration_s=18.0, asset_dir=tmp_path)

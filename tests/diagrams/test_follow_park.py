@@ -38,10 +38,14 @@ def test_the_track_never_switches_to_another_person(park):
     assert tracking.mean() > 0.6
     # While the track is held it is on alice; bob and carol pass within ~1 m of her.
     assert np.max(error[tracking]) < 0.4
+    # (Scripted people walk through each other: while bob's body overlaps hers, centres
+    # within two body radii, 0.4 m, the lidar sees one body and "nearer to whom" means
+    # nothing; the estimate, dragged by < 0.25 m, is back on her when they part.)
     others = [rec[f"person.{p.name}.pose_true"].at(estimate.t)[:, :2] for p in scene.passers_by]
     for other in others:
         closer_to_other = np.linalg.norm(estimate.data[:, :2] - other, axis=1) < error
-        assert not np.any(closer_to_other & tracking)
+        apart = np.linalg.norm(marker - other, axis=1) > 0.4
+        assert not np.any(closer_to_other & tracking & apart)
 
 
 def test_it_follows_without_touching_anything(park):

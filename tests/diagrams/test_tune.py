@@ -54,7 +54,8 @@ def test_the_tuning_copy_empties_the_world_and_makes_the_loop_p_only():
     assert load_scene_text(yaml.safe_dump(tuning_copy_data(park, "bearing", motion))
                            ).follow.safety.enabled
     assert set(tuning_overrides("bearing", park)) == {
-        f"follow.controller.bearing_pid.{k}" for k in ("ki", "kd", "dead_band")}
+        f"follow.controller.bearing_pid.{k}" for k in ("ki", "kd", "dead_band")} | {
+        "follow.controller.bearing_feedforward"}
 
 
 def test_the_excitation_starts_the_target_off_the_reference_along_the_robots_heading():
@@ -130,9 +131,9 @@ def test_tune_finds_the_bearing_loops_critical_gain_on_a_scene(tmp_path, capfd):
     doubles to 24, then bisects to 20 % width), 5 s trials.
 
     ``follower tune scenes/empty.yaml --loop bearing`` (10 s trials, 5 %) measures
-    K_pc = 15 and P_c = 0.80 s there; the coarse search must land in the same place. (The
-    period depends on the amplitude, this loop saturating at 1.2 rad/s: 5 s trials see the
-    oscillation growing, at 0.69 s; a saturated cycle locks to 1.0 s, ten control periods.)
+    K_pc = 15 and P_c = 0.54 s there; the coarse search must land in the same place. (The
+    period depends on the amplitude, this loop saturating at 1.2 rad/s, and on the distance
+    loop it runs beside: with the braking cap's 0.2 m margin, P_c = 0.80 s.)
     """
     data = apply_overrides(yaml.safe_load(scene_to_yaml(load_scene(SCENES / "empty.yaml"))),
                            {"follow.controller.bearing_pid.kp": 12.0})
@@ -147,7 +148,7 @@ def test_tune_finds_the_bearing_loops_critical_gain_on_a_scene(tmp_path, capfd):
     assert result["loop"] == "bearing" and result["trials"][0]["kp"] == 12.0
     low, high = result["bracket"]
     assert high == K and (high - low) / high <= 0.2
-    assert 14.0 <= K <= 24.0 and 0.6 <= P <= 1.1
+    assert 14.0 <= K <= 24.0 and 0.45 <= P <= 1.1
     verdicts = {t["kp"]: t["verdict"] for t in result["trials"]}
     assert verdicts[low] in ("decaying", "settled")
     assert verdicts[high] in ("sustained", "growing")

@@ -78,6 +78,36 @@ def test_a_passer_by_crossing_within_05_m_does_not_take_the_track():
     assert np.linalg.norm(log[-1][1].mean[:2] - walk(log[-1][0])) < 0.15
 
 
+def test_a_passer_by_stepping_between_robot_and_target_does_not_take_the_track():
+    """The park's bob: he crosses between the robot and alice, hiding her from the camera
+    and the lidar alike; the lidar sees only him, near the prediction. He must not become the
+    target (the occluder rule), and the track coasts on alice until the marker is back."""
+    hidden = (3.0, 4.2)
+    crossing_x = 1.0  # 1 m ahead of the robot, alice ~3.9 m ahead at t = 3.4
+
+    def bob(t):
+        return np.array([crossing_x + 0.8 * t, -2.0 + 1.5 * (t - 2.0)])  # in front at t ~ 3.3
+
+    def hides(t, alice):  # bob's body (0.25 m) over the line of sight to alice's centre
+        ahead, unit = bob(t), alice / np.linalg.norm(alice)
+        return abs(ahead[0] * unit[1] - ahead[1] * unit[0]) < 0.25 and \
+            ahead @ unit < np.linalg.norm(alice) - 0.4
+
+    def people(t, alice):  # the lidar cannot see alice behind bob
+        return np.array([bob(t)]) if hides(t, alice) else np.array([alice, bob(t)])
+
+    log = run(walk, people, lambda t: not hidden[0] <= t < hidden[1], 8.0)
+    behind = [(t, s) for t, s in log if hides(t, walk(t))]
+    assert len(behind) >= 2
+    assert all(s.source != UpdateSource.LIDAR for _, s in behind)
+    for t, s in log:
+        assert np.linalg.norm(s.mean[:2] - walk(t)) < 0.3, t
+    # Without the rule the one candidate near the prediction is bob, and the track follows him.
+    taken = run(walk, people, lambda t: not hidden[0] <= t < hidden[1], 8.0,
+                params=TrackerParams(camera_offset_m=[0.12, 0.0], lidar_occluder_margin_m=10.0))
+    assert any(s.source == UpdateSource.LIDAR for t, s in taken if hides(t, walk(t)))
+
+
 def test_the_lidar_never_starts_or_reacquires_a_track():
     log = run(walk, lambda t, x: np.array([x]), lambda t: False, 3.0)
     assert all(s.status == TrackStatus.WAITING for _, s in log)
@@ -99,3 +129,109 @@ def test_no_or_broken_candidates_change_nothing(people):
     b = run(walk, lambda t, x: None, lambda t: t < 1.0, 2.0)
     for (_, sa), (_, sb) in zip(a, b, strict=True):
         np.testing.assert_array_equal(sa.mean, sb.mean)
+
+
+def test_walking_past_a_standing_candidate_is_not_ambiguous():
+    """Alice walks past a pillar as thin as a person (0.5 m from her path) while the marker
+    is hidden: the pillar stands (velocity 0), so it is left out, and the lidar keeps the
+    track. Without velocities the two candidates make the gate ambiguous."""
+    pillar = np.array([1.5 + 0.8 * 4.0, 0.5 * np.sin(0.3 * 4.0) - 0.5])
+    hidden = (2.0, 7.0)
+
+    def go(with_velocities):
+        dut = TrackManager(PARAMS)
+        state, pose, sources = dut.initial_state(), np.zeros(3), []
+        for k in range(int(round(8.0 / DT)) + 1):
+            t = k * DT
+            people = np.array([walk(t), pillar])
+            velocity = np.array([(walk(t + 0.01) - walk(t - 0.01)) / 0.02, [0.0, 0.0]])
+            state, _ = dut.step(state, time_s=t, pose=pose,
+                                measurement=marker(t, walk(t), pose,
+                                                   not hidden[0] <= t < hidden[1]),
+                                people_W=people,
+                                people_velocity_W=velocity if with_velocities else None)
+            if np.linalg.norm(walk(t) - pillar) < 0.7 and hidden[0] <= t < hidden[1]:
+                sources.append(state.source)
+            assert np.linalg.norm(state.mean[:2] - walk(t)) < 0.5
+        return sources
+
+    near = go(True)
+    assert len(near) >= 5 and all(s == UpdateSource.LIDAR for s in near)
+    assert all(s != UpdateSource.LIDAR for s in go(False))
+
+
+def test_a_passer_by_walking_another_way_is_not_the_target():
+    """The marker is hidden; alice walks on +x at 0.8 m/s and is hidden from the lidar too
+    for a moment, while bob crosses at 1.2 m/s in -y close to the prediction: his velocity is
+    1.4 m/s off the track's, so he is no candidate for it, and the track never moves to him.
+    Without velocities the lone candidate near the prediction is bob."""
+    from follower.estimation.target_tracker import standing_and_off
+
+    hidden = (2.0, 5.0)
+
+    def bob(t):
+        return np.array([1.5 + 0.8 * 3.5 + 0.3, 1.2 * (3.5 - t)])
+
+    def visible(t):
+        return not 3.2 <= t < 3.8  # bob in front of her for the lidar
+
+    def go(with_velocities):
+        dut = TrackManager(PARAMS)
+        state, pose, worst = dut.initial_state(), np.zeros(3), 0.0
+        for k in range(int(round(6.0 / DT)) + 1):
+            t = k * DT
+            a = walk(t)
+            va = (walk(t + 0.01) - walk(t - 0.01)) / 0.02
+            people = np.array([a, bob(t)]) if visible(t) else np.array([bob(t)])
+            velocity = np.array([va, [0.0, -1.2]]) if visible(t) else np.array([[0.0, -1.2]])
+            state, _ = dut.step(state, time_s=t, pose=pose,
+                                measurement=marker(t, a, pose, not hidden[0] <= t < hidden[1]),
+                                people_W=people,
+                                people_velocity_W=velocity if with_velocities else None)
+            worst = max(worst, float(np.linalg.norm(state.mean[:2] - a)))
+        return worst
+
+    standing, off = standing_and_off([[0.0, -1.2], [0.8, 0.1], [np.nan, np.nan], [0.1, 0.0]],
+                                     [0.8, 0.0], PARAMS)
+    assert standing.tolist() == [False, False, False, True]
+    assert off.tolist() == [True, False, False, False]
+    assert go(True) < 0.3
+    assert go(False) > 0.3
+
+
+def u_turn(t):
+    """Walks +x at 1 m/s from (1.5, 0), turns on the spot at t = 3 s (over 0.4 s, 0.7 m to
+    the side) and walks back at 1 m/s."""
+    if t < 3.0:
+        return np.array([1.5 + t, 0.0])
+    if t < 3.4:
+        a = np.pi * (t - 3.0) / 0.4
+        return np.array([4.5 + 0.35 * np.sin(a), 0.35 - 0.35 * np.cos(a)])
+    return np.array([4.5 - (t - 3.4), 0.7])
+
+
+def test_measuring_the_candidates_velocity_keeps_a_person_who_turns_back():
+    """The marker faces away after the turn: only the lidar sees her. Position updates alone
+    let the constant-velocity prediction run on past the turn and lose her; with the
+    velocity measured as well the track turns with her."""
+    hidden_from = 3.0
+
+    def go(sigma):
+        params = TrackerParams(camera_offset_m=[0.12, 0.0], lidar_velocity_sigma_mps=sigma)
+        dut = TrackManager(params)
+        state, pose, worst = dut.initial_state(), np.array([-1.0, 0.0, 0.0]), 0.0
+        for k in range(int(round(6.0 / DT)) + 1):
+            t = k * DT
+            a = u_turn(t)
+            v = (u_turn(t + 0.15) - u_turn(t - 0.15)) / 0.3  # a 0.3 s window, as measured
+            state, _ = dut.step(state, time_s=t, pose=pose,
+                                measurement=marker(t, a, pose, t < hidden_from),
+                                people_W=np.array([a]), people_velocity_W=np.array([v]))
+            worst = max(worst, float(np.linalg.norm(state.mean[:2] - a)))
+        return worst, state
+
+    worst, state = go(0.2)
+    assert worst < 0.5 and state.source == UpdateSource.LIDAR
+    assert state.mean[2] < -0.8  # walking back
+    worst_position_only, _ = go(0.0)
+    assert worst_position_only > 1.0

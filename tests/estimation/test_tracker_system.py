@@ -11,9 +11,9 @@ from follower.estimation import kalman
 from follower.estimation.target_geometry import measurement_to_world, world_to_measurement
 from follower.estimation.target_tracker import TrackManager
 from follower.estimation.tracker_system import TargetTracker, TrackerParams
-from follower.perception.lidar_people import PEOPLE_SIZE
+from follower.perception.people_motion import PEOPLE_MOTION_SIZE
 
-INPUTS = {"measurement": 4, "pose_estimate": 3, "people": PEOPLE_SIZE}
+INPUTS = {"measurement": 4, "pose_estimate": 3, "people_motion": PEOPLE_MOTION_SIZE}
 OUTPUTS = {"target_estimate": 4, "target_covariance": 16, "track_status": 1,
            "target_distance_bearing": 2, "update_source": 1}
 

@@ -1,5 +1,6 @@
 """VFH+ maths (follower.planning.vfh) against closed forms, brute force and scenes."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -23,9 +24,15 @@ from follower.planning.vfh import (
 )
 from follower.sensors.lidar import LidarParams, Primitive, RayCaster, beam_angles, cast_scan
 
+
+def thesis_vfh() -> VfhParams:
+    """The thesis's 15 deg sectors (s_max 6): the numbers below are worked out for them."""
+    return VfhParams(sector_deg=15.0, s_max_sectors=6)
+
+
 LIDAR = LidarParams(range_noise_std_m=0.0)
 ANGLES = beam_angles(LIDAR)
-PARAMS = VfhParams()
+PARAMS = thesis_vfh()
 
 
 def pose(x, y, z=0.5, yaw=0.0):
@@ -143,7 +150,7 @@ def test_find_valleys_wraps_around():
 
 
 def test_narrow_valley_one_candidate_wide_up_to_three():
-    p = VfhParams(s_max_sectors=6)
+    p = VfhParams(sector_deg=15.0, s_max_sectors=6)
     # Narrow (width 3 < 6): centre.
     c, owner = valley_candidates([Valley(2, 3)], target_sector=3.2, params=p)
     np.testing.assert_allclose(c, [3.0])
@@ -328,3 +335,19 @@ def test_obstacles_behind_the_target_do_not_slow_a_free_way():
     assert res.free_way
     assert res.binary_histogram[0] == 1
     assert res.speed_factor == 1.0
+
+
+def test_the_default_sectors_find_a_1_m_door_the_thesis_sectors_miss():
+    # A wall 1.6 m ahead with a 1.0 m door whose centre is 0.2 m to the left (7 deg); the
+    # robot (0.309 m footprint) wants to go through it to a target 2 m beyond. Enlarged by
+    # 0.41 m, the door leaves a free arc of a few degrees only: 5 deg sectors hold it and
+    # steer within half a sector of the door's centre; the thesis's 15 deg sectors show no
+    # valley there at all and turn the robot away.
+    ys = np.r_[np.arange(-3.0, -0.5, 0.02), np.arange(0.52, 3.0, 0.02)] + 0.2
+    wall = np.c_[np.full_like(ys, 1.6), ys]
+    target = np.array([3.6, 0.2])
+    door_deg = math.degrees(math.atan2(0.2, 1.6))
+    fine = vfh_step(wall, target, VfhParams(robot_radius_m=0.309))
+    assert fine.speed_factor > 0 and abs(math.degrees(fine.direction_rad) - door_deg) <= 2.5
+    coarse = vfh_step(wall, target, dataclasses.replace(thesis_vfh(), robot_radius_m=0.309))
+    assert abs(math.degrees(coarse.direction_rad)) > 45.0

@@ -18,6 +18,12 @@ from follower.planning.vfh_system import VfhPlanner
 from follower.sensors.lidar import LidarParams, Primitive, RayCaster, beam_angles, cast_scan
 from follower.sensors.lidar_system import Lidar2d
 
+
+def thesis_vfh() -> VfhParams:
+    """The thesis's 15 deg sectors (s_max 6): the numbers below are worked out for them."""
+    return VfhParams(sector_deg=15.0, s_max_sectors=6)
+
+
 LIDAR = LidarParams(range_noise_std_m=0.0)
 MOUNT = (0.15, 0.0, 0.0)
 
@@ -43,7 +49,7 @@ def wall_gap_scan(robot_pose, wall_x_B=1.5, gap=(-0.1, 1.1)):
 
 
 def make(params=None, **kwargs):
-    dut = VfhPlanner(params or VfhParams(), LIDAR, X_BL=RigidTransform(list(MOUNT)), **kwargs)
+    dut = VfhPlanner(params or thesis_vfh(), LIDAR, X_BL=RigidTransform(list(MOUNT)), **kwargs)
     return dut, dut.CreateDefaultContext()
 
 
@@ -100,7 +106,7 @@ def test_gap_matches_the_pure_planner_and_any_robot_pose():
         fix(dut, context, scan, target_W, pose_W)
         outputs.append(step(dut, context))
         points = scan_to_points(scan, beam_angles(LIDAR), LIDAR.max_range_m, MOUNT)
-        expected = vfh_step(points, np.array([4.0, 0.0]), VfhParams())
+        expected = vfh_step(points, np.array([4.0, 0.0]), thesis_vfh())
         np.testing.assert_allclose(outputs[-1][0], expected.direction_rad, atol=1e-9)
         np.testing.assert_allclose(dut.GetOutputPort("binary_histogram").Eval(context),
                                    expected.binary_histogram)
@@ -112,7 +118,7 @@ def test_gap_matches_the_pure_planner_and_any_robot_pose():
 
 
 def test_hysteresis_and_previous_choice_live_in_the_state():
-    params = VfhParams()
+    params = thesis_vfh()
     dut, context = make(params)
     pose_W = np.array([0.0, 0.0, 0.0])
     # A small arc of returns ahead whose histogram value sits between tau_low and tau_high
@@ -154,8 +160,8 @@ def test_non_finite_inputs_hold_the_state():
 
 def test_bad_arguments():
     with pytest.raises(ValueError, match="offset_sec"):
-        VfhPlanner(VfhParams(), LIDAR, offset_sec=0.5)
-    params = VfhParams()
+        VfhPlanner(thesis_vfh(), LIDAR, offset_sec=0.5)
+    params = thesis_vfh()
     params.tau_high = 1.0
     with pytest.raises(ValueError, match="tau_high"):
         VfhPlanner(params, LIDAR)
@@ -187,7 +193,7 @@ def test_wired_after_a_lidar_in_a_simulation_uses_the_fresh_scan():
     plant.Finalize()
     X_BL = RigidTransform([MOUNT[0], MOUNT[1], 0.3])
     lidar = builder.AddSystem(Lidar2d(plant, scene_graph, chassis, X_BL, LIDAR))
-    dut = builder.AddSystem(VfhPlanner(VfhParams(), LIDAR, X_BL))
+    dut = builder.AddSystem(VfhPlanner(thesis_vfh(), LIDAR, X_BL))
     builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
     builder.Connect(lidar.GetOutputPort("scan"), dut.GetInputPort("scan"))
     target = builder.AddSystem(ConstantVectorSource([4.0, 0.0, 0.0, 0.0]))
@@ -201,7 +207,7 @@ def test_wired_after_a_lidar_in_a_simulation_uses_the_fresh_scan():
     scan = lidar.GetOutputPort("scan").Eval(lidar.GetMyContextFromRoot(context))
     assert np.any(scan < LIDAR.max_range_m)
     expected = vfh_step(scan_to_points(scan, beam_angles(LIDAR), LIDAR.max_range_m, MOUNT),
-                        np.array([4.0, 0.0]), VfhParams())
+                        np.array([4.0, 0.0]), thesis_vfh())
     dut_context = dut.GetMyContextFromRoot(context)
     np.testing.assert_allclose(dut.GetOutputPort("steering_direction").Eval(dut_context),
                                [expected.direction_rad])

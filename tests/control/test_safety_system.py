@@ -1,0 +1,78 @@
+"""SafetyLayer on a tiny Drake context: the pure law on its inputs, with the candidates'
+velocities from ``people_motion`` turned into B's axes (who is given way to, yielded to)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from follower.control.safety import BRAKING_CAP, GIVING_WAY, YIELDING, SafetyParams, safe_command
+from follower.control.safety_system import SafetyLayer
+from follower.conventions import rotation_2d
+from follower.perception import people_motion
+from follower.perception.lidar_people import PEOPLE_SIZE
+from follower.sensors.lidar import LidarParams
+
+FOOT = 0.31
+LIDAR = LidarParams(num_beams=36, rate_hz=10.0)
+
+
+def people(*surface_points):
+    out = np.zeros(PEOPLE_SIZE)
+    out[0] = len(surface_points)
+    for k, (x, y) in enumerate(surface_points):
+        out[1 + 3 * k: 4 + 3 * k] = [x, y, 0.4]
+    return out
+
+
+def evaluate(command, points_B, velocities_W, pose=(0.0, 0.0, 0.0)):
+    dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("velocity_command").FixValue(context, list(command))
+    dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
+    dut.GetInputPort("pose_estimate").FixValue(context, list(pose))
+    dut.GetInputPort("people").FixValue(context, people(*points_B))
+    R = rotation_2d(pose[2])
+    rows = [[*(np.asarray(pose[:2]) + R @ p), *v]
+            for p, v in zip(points_B, velocities_W, strict=True)]
+    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(rows))
+    v, omega = dut.GetOutputPort("velocity_command").Eval(context)
+    return float(v), float(omega), int(dut.GetOutputPort("safety_action").Eval(context)[0])
+
+
+def test_the_output_is_the_pure_law_on_the_inputs():
+    out = evaluate((1.0, 0.2), [(0.9, 0.05)], [(0.0, 0.0)])
+    expected = safe_command(1.0, 0.2, people_B=[[0.9, 0.05]], returns_B=np.zeros((0, 2)),
+                            footprint_radius_m=FOOT, params=SafetyParams(),
+                            velocities_B=[[0.0, 0.0]])
+    assert out == pytest.approx(expected) and out[2] == BRAKING_CAP
+
+
+def test_a_person_walking_at_the_robot_is_given_way_to_one_standing_is_not():
+    v, omega, rule = evaluate((0.0, 0.3), [(0.52, 0.0)], [(-0.7, 0.0)])
+    assert rule == GIVING_WAY and v < 0.0 and omega == 0.3
+    v, omega, rule = evaluate((0.4, 0.3), [(0.52, 0.0)], [(0.0, 0.0)])
+    assert rule == BRAKING_CAP and 0.0 <= v < 0.1 and omega == 0.3
+
+
+def test_velocities_are_turned_into_b():
+    # Heading 90 deg in W: a person 0.52 m ahead walking at the robot moves along -y in W.
+    h = math.pi / 2
+    v, _, rule = evaluate((0.0, 0.0), [(0.52, 0.0)], [(0.0, -0.7)], pose=(1.0, 2.0, h))
+    assert rule == GIVING_WAY and v < 0.0
+    # The same velocity seen by a robot facing +x is someone crossing, not approaching.
+    assert evaluate((0.0, 0.0), [(0.52, 0.0)], [(0.0, -0.7)])[2] != GIVING_WAY
+
+
+def test_someone_crossing_ahead_is_yielded_to():
+    v, omega, rule = evaluate((0.9, 0.0), [(1.4, 1.4)], [(0.0, -1.2)])
+    assert rule == YIELDING and 0.0 <= v < 0.9
+    # Mismatched inputs (counts differ): velocities unknown, no yielding.
+    dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("velocity_command").FixValue(context, [0.9, 0.0])
+    dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
+    dut.GetInputPort("pose_estimate").FixValue(context, [0.0, 0.0, 0.0])
+    dut.GetInputPort("people").FixValue(context, people((1.4, 1.4)))
+    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(np.zeros((0, 4))))
+    assert dut.GetOutputPort("safety_action").Eval(context)[0] != YIELDING

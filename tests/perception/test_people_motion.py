@@ -1,0 +1,77 @@
+"""People motion (pure): snapshots, velocities against an earlier scan, the port layout; and
+the PeopleMotion system on a tiny Drake context."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from follower.perception import people_motion as pm
+from follower.perception.lidar_people import MAX_CANDIDATES, PEOPLE_SIZE
+from follower.perception.people_motion_system import PeopleMotion
+from follower.sensors.lidar import LidarParams
+
+
+def test_velocities_pair_each_with_the_nearest_earlier_one():
+    now = [[1.0, 0.0], [3.0, 2.12], [8.0, 8.0]]
+    earlier = [[0.9, 0.0], [3.0, 2.0]]
+    v = pm.velocities(now, earlier, 0.2)
+    np.testing.assert_allclose(v[:2], [[0.5, 0.0], [0.0, 0.6]])
+    assert np.all(np.isnan(v[2]))  # nobody within 2.5 m/s * 0.2 s: unknown
+    assert np.all(np.isnan(pm.velocities(now, np.zeros((0, 2)), 0.2)))
+
+
+def test_snapshots_roll_once_a_window_and_motion_uses_the_older():
+    snaps = pm.empty_snapshots()
+    walker = lambda t: np.array([[1.0 + 0.8 * t, 2.0], [5.0, 5.0]])  # noqa: E731
+    for k in range(12):  # scans every 0.1 s, window 0.3 s
+        t = 0.1 * k
+        if k >= 4:
+            m = pm.motion(snaps, t, walker(t), 0.3)
+            np.testing.assert_allclose(m[:, :2], walker(t))
+            np.testing.assert_allclose(m[:, 2:], [[0.8, 0.0], [0.0, 0.0]], atol=1e-9)
+        snaps = pm.roll(snaps, t, walker(t), 0.3)
+    pair = snaps.reshape(2, pm.SNAPSHOT_SIZE)
+    assert pair[1, 0] - pair[0, 0] == pytest.approx(0.3)
+    # Before any snapshot is old enough: unknown.
+    assert np.all(np.isnan(pm.motion(pm.empty_snapshots(), 0.0, walker(0.0), 0.3)[:, 2:]))
+
+
+def test_pack_unpack_round_trip_and_limits():
+    rows = np.arange(8.0).reshape(2, 4)
+    np.testing.assert_array_equal(pm.unpack(pm.pack(rows)), rows)
+    many = np.ones((MAX_CANDIDATES + 3, 4))
+    assert len(pm.unpack(pm.pack(many))) == MAX_CANDIDATES
+    assert pm.unpack(np.full(pm.PEOPLE_MOTION_SIZE, np.nan)).shape == (0, 4)
+    assert len(pm.snapshot_points(pm.snapshot(0.0, [[1.0, np.nan], [2.0, 3.0]]))) == 1
+
+
+def people_B(*points):
+    out = np.zeros(PEOPLE_SIZE)
+    out[0] = len(points)
+    for k, (x, y) in enumerate(points):
+        out[1 + 3 * k: 4 + 3 * k] = [x, y, 0.4]
+    return out
+
+
+def test_the_system_places_candidates_in_w_and_measures_them_over_the_ground():
+    # The robot drives at 0.5 m/s along W's y (heading 90 deg); a person walks along W's x at
+    # 1.0 m/s and a pillar stands. In B both move; over the ground only the person does.
+    lidar = LidarParams(num_beams=36, rate_hz=10.0)
+    dut = PeopleMotion(lidar, window_s=0.3, offset_s=0.02)
+    context = dut.CreateDefaultContext()
+    simulator = Simulator(dut, context)
+    h = math.pi / 2
+    rotation = np.array([[np.cos(h), -np.sin(h)], [np.sin(h), np.cos(h)]])
+    for k in range(8):
+        t = 0.1 * k
+        robot = np.array([0.0, 0.5 * t])
+        person_W, pillar_W = np.array([1.0 * t, 3.0]), np.array([-1.0, 2.0])
+        dut.GetInputPort("people").FixValue(context, people_B((person_W - robot) @ rotation,
+                                                              (pillar_W - robot) @ rotation))
+        dut.GetInputPort("pose_estimate").FixValue(context, [*robot, h])
+        simulator.AdvanceTo(t + 0.02 + 1e-6)
+    m = pm.unpack(dut.GetOutputPort("people_motion").Eval(context))
+    np.testing.assert_allclose(m[:, :2], [person_W, pillar_W], atol=1e-9)
+    np.testing.assert_allclose(m[:, 2:], [[1.0, 0.0], [0.0, 0.0]], atol=1e-6)
