@@ -170,20 +170,30 @@ def detect_people(ranges, angles, max_range_m: float, params: LidarPeopleParams,
     return found
 
 
+def pack_rows(rows, fields: int) -> np.ndarray:
+    """A ``[count, row_0..., row_1..., ...]`` port vector of ``1 + MAX_CANDIDATES * fields``
+    from (N, fields) rows; extra rows are dropped, the rest is zero."""
+    rows = np.asarray(rows, dtype=float).reshape(-1, fields)[:MAX_CANDIDATES]
+    out = np.zeros(1 + MAX_CANDIDATES * fields)
+    out[0] = len(rows)
+    out[1:1 + fields * len(rows)] = rows.ravel()
+    return out
+
+
+def unpack_rows(vector, fields: int) -> np.ndarray:
+    """Inverse of :func:`pack_rows`: (count, fields); a vector of the wrong size or with a
+    non-finite count has none."""
+    v = np.asarray(vector, dtype=float).ravel()
+    ok = len(v) == 1 + MAX_CANDIDATES * fields and math.isfinite(v[0])
+    count = min(max(int(round(v[0])) if ok else 0, 0), MAX_CANDIDATES)
+    return v[1:1 + fields * count].reshape(count, fields)
+
+
 def pack(candidates: list[PersonCandidate]) -> np.ndarray:
     """The port vector of :data:`PEOPLE_SIZE` (module docstring); extra ones are dropped."""
-    out = np.zeros(PEOPLE_SIZE)
-    kept = candidates[:MAX_CANDIDATES]
-    out[0] = len(kept)
-    for k, c in enumerate(kept):
-        out[1 + CANDIDATE_FIELDS * k: 1 + CANDIDATE_FIELDS * (k + 1)] = [
-            *c.surface_xy_m, c.width_m]
-    return out
+    return pack_rows([[*c.surface_xy_m, c.width_m] for c in candidates], CANDIDATE_FIELDS)
 
 
 def unpack(vector) -> np.ndarray:
     """(count, 3) array of [x_m, y_m, width_m] in B from a port vector."""
-    v = np.asarray(vector, dtype=float).ravel()
-    count = int(round(v[0])) if len(v) == PEOPLE_SIZE and math.isfinite(v[0]) else 0
-    count = min(max(count, 0), MAX_CANDIDATES)
-    return v[1:1 + CANDIDATE_FIELDS * count].reshape(count, CANDIDATE_FIELDS)
+    return unpack_rows(vector, CANDIDATE_FIELDS)

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from follower.perception.lidar_people import MAX_CANDIDATES
+from follower.perception.lidar_people import MAX_CANDIDATES, pack_rows, unpack_rows
 
 MOTION_FIELDS = 4  # x_m, y_m, vx_mps, vy_mps (in W)
 PEOPLE_MOTION_SIZE = 1 + MAX_CANDIDATES * MOTION_FIELDS
@@ -96,16 +96,9 @@ def motion(snapshots, time_s: float, people_W, window_s: float) -> np.ndarray:
 
 def pack(motion_W) -> np.ndarray:
     """The port vector (:data:`PEOPLE_MOTION_SIZE`) of (N, 4) ``[x, y, vx, vy]``."""
-    motion_W = np.asarray(motion_W, dtype=float).reshape(-1, MOTION_FIELDS)[:MAX_CANDIDATES]
-    out = np.zeros(PEOPLE_MOTION_SIZE)
-    out[0] = len(motion_W)
-    out[1:1 + MOTION_FIELDS * len(motion_W)] = motion_W.ravel()
-    return out
+    return pack_rows(motion_W, MOTION_FIELDS)
 
 
 def unpack(vector) -> np.ndarray:
     """(count, 4) ``[x, y, vx, vy]`` in W from a port vector (NaN velocities: unknown)."""
-    v = np.asarray(vector, dtype=float).ravel()
-    count = int(round(v[0])) if len(v) == PEOPLE_MOTION_SIZE and math.isfinite(v[0]) else 0
-    count = min(max(count, 0), MAX_CANDIDATES)
-    return v[1:1 + MOTION_FIELDS * count].reshape(count, MOTION_FIELDS)
+    return unpack_rows(vector, MOTION_FIELDS)

@@ -10,7 +10,7 @@ from follower.control.safety import BRAKING_CAP, GIVING_WAY, YIELDING, SafetyPar
 from follower.control.safety_system import SafetyLayer
 from follower.conventions import rotation_2d
 from follower.perception import people_motion
-from follower.perception.lidar_people import PEOPLE_SIZE
+from follower.perception.lidar_people import CANDIDATE_FIELDS, pack_rows
 from follower.sensors.lidar import LidarParams
 
 FOOT = 0.31
@@ -18,11 +18,8 @@ LIDAR = LidarParams(num_beams=36, rate_hz=10.0)
 
 
 def people(*surface_points):
-    out = np.zeros(PEOPLE_SIZE)
-    out[0] = len(surface_points)
-    for k, (x, y) in enumerate(surface_points):
-        out[1 + 3 * k: 4 + 3 * k] = [x, y, 0.4]
-    return out
+    """The detector's port vector of people 0.4 m wide at these surface points in B."""
+    return pack_rows([[x, y, 0.4] for x, y in surface_points], CANDIDATE_FIELDS)
 
 
 def evaluate(command, points_B, velocities_W, pose=(0.0, 0.0, 0.0)):

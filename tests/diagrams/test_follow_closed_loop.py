@@ -105,8 +105,8 @@ def test_same_seed_gives_an_identical_recording(tmp_path):
     "distance kept after a dead stop (scenes/empty.yaml, the path ends at ~15.8 s at "
     "0.8 m/s with no slowing down): with a 0.2 m margin it walks at 1.06 m and stops at "
     "0.71 m, with the default 0.1 m it walks at 1.16 m and stops at 0.81 m. A person who "
-    "slows down over a second (scenes/person_stops.yaml) is stood behind at >= 0.89 m in "
-    "every variant of a 14-run sweep. Both at once need a tracker that sees the stop "
+    "slows down over a second (scenes/person_stops.yaml) is never closer than 0.86 m in "
+    "a 50-variant sweep. Both at once need a tracker that sees the stop "
     "sooner than ~0.5 s"))
 def test_when_the_person_stops_the_robot_stops_near_the_reference(tmp_path):
     scene = load_scene(ROOT / "scenes" / "empty.yaml")

@@ -8,7 +8,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from follower.perception import people_motion as pm
-from follower.perception.lidar_people import MAX_CANDIDATES, PEOPLE_SIZE
+from follower.perception.lidar_people import CANDIDATE_FIELDS, MAX_CANDIDATES, pack_rows
 from follower.perception.people_motion_system import PeopleMotion
 from follower.sensors.lidar import LidarParams
 
@@ -48,11 +48,8 @@ def test_pack_unpack_round_trip_and_limits():
 
 
 def people_B(*points):
-    out = np.zeros(PEOPLE_SIZE)
-    out[0] = len(points)
-    for k, (x, y) in enumerate(points):
-        out[1 + 3 * k: 4 + 3 * k] = [x, y, 0.4]
-    return out
+    """The detector's port vector of people 0.4 m wide at these surface points in B."""
+    return pack_rows([[x, y, 0.4] for x, y in points], CANDIDATE_FIELDS)
 
 
 def test_the_system_places_candidates_in_w_and_measures_them_over_the_ground():
