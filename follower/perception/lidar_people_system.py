@@ -29,7 +29,8 @@ class LidarPeopleDetector(LeafSystem):
     * ``people`` (output): ``[count, x_0_m, y_0_m, width_0_m, ...]``, the candidates' surface
       points in B and widths, nearest first, zero-padded
       (:data:`~follower.perception.lidar_people.PEOPLE_SIZE`). Computed from the scan when
-      evaluated (direct feedthrough; the lidar's output is its state, so there is no loop).
+      evaluated (direct feedthrough; the lidar's output is its state, so there is no loop)
+      and cached until the scan changes.
 
     Args:
         params: :class:`~follower.perception.lidar_people.LidarPeopleParams`.
@@ -44,8 +45,11 @@ class LidarPeopleDetector(LeafSystem):
         self._angles = beam_angles(lidar)
         self._mount = tuple(float(v) for v in mount_xy_yaw)
         self._scan_input = self.DeclareVectorInputPort("scan", lidar.num_beams)
+        # A function of the scan alone: cached until the scan changes (10 Hz), not
+        # recomputed at every plant step the drive reads the safety layer.
         self._people_output = self.DeclareVectorOutputPort(
-            "people", BasicVector(PEOPLE_SIZE), self._calc)
+            "people", BasicVector(PEOPLE_SIZE), self._calc,
+            prerequisites_of_calc={self._scan_input.ticket()})
 
     def detect(self, ranges) -> np.ndarray:
         """The ``people`` vector of one scan."""

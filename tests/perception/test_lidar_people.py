@@ -119,3 +119,26 @@ def test_bad_parameters_are_refused():
         LidarPeopleParams(min_width_m=0.7).validate()
     with pytest.raises(ValueError, match="min_points"):
         LidarPeopleParams(min_points=0).validate()
+
+
+def test_the_system_detects_once_per_scan_not_once_per_evaluation():
+    from follower.perception.lidar_people_system import LidarPeopleDetector
+    from follower.sensors.lidar import LidarParams
+
+    lidar = LidarParams(num_beams=N_BEAMS, max_range_m=MAX_RANGE)
+    dut = LidarPeopleDetector(PARAMS, lidar, (0.0, 0.0, 0.0))
+    context = dut.CreateDefaultContext()
+    calls = []
+    detect = dut.detect
+    dut.detect = lambda ranges: calls.append(1) or detect(ranges)
+    scan = cast(circles=[(2.0, 0.5, 0.2)])
+    dut.GetInputPort("scan").FixValue(context, scan)
+    first = dut.GetOutputPort("people").Eval(context).copy()
+    np.testing.assert_allclose(first, pack(people(scan)), atol=1e-12)
+    for t in (0.01, 0.02, 0.03):  # plant steps between scans: the cached value
+        context.SetTime(t)
+        np.testing.assert_array_equal(dut.GetOutputPort("people").Eval(context), first)
+    assert len(calls) == 1
+    dut.GetInputPort("scan").FixValue(context, cast(circles=[(3.0, -0.5, 0.2)]))
+    assert not np.array_equal(dut.GetOutputPort("people").Eval(context), first)
+    assert len(calls) == 2
