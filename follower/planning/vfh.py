@@ -63,11 +63,8 @@ class VfhParams:
     Attributes:
         map_radius_m: r_map, radius of the active window around the robot [m].
         cell_size_m: side of a grid cell [m].
-        sector_deg: alpha, sector width [deg]; 360 / alpha must be an integer. 5 deg (the
-            thesis: 15): once the obstacles are enlarged by the robot's radius and the
-            safety distance, a 1 m door leaves a free arc of ~10-20 deg within 1 m of it,
-            which 15 deg sectors rarely show as a valley (doorway sweep, 12 variants: 58 %
-            success at 15 deg, 100 % at 5 deg).
+        sector_deg: alpha, sector width [deg], dividing 360. 5 (thesis: 15): 15 deg sectors
+            miss an enlarged 1 m door (doorway sweep: 58 % -> 100 % success).
         robot_radius_m: r_rob, radius of the robot's footprint [m]; the follow diagram sets it
             from the robot model (a scene cannot).
         safety_distance_m: d_safety, extra clearance added to the robot radius [m].
@@ -75,8 +72,7 @@ class VfhParams:
         certainty_max: cap on a cell's certainty (returns counted per cell) [1].
         tau_low: lower hysteresis threshold on H_k (below: free) [1].
         tau_high: upper hysteresis threshold on H_k (above: blocked) [1].
-        s_max_sectors: s_max, valleys at least this wide are wide [sectors] (18 x 5 deg: the
-            thesis's 90 deg, 6 x 15 deg).
+        s_max_sectors: s_max, valleys this wide are wide [sectors] (18 x 5 = thesis's 90 deg).
         mu1: cost weight of the distance to the target direction [1].
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
