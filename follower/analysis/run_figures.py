@@ -1,5 +1,8 @@
 """The thesis's figures of one run (figs. 4.1-4.2, 5.3-5.6, 5.8), from a loaded run folder.
 
+The planner's (VFH+ and steering) are in :mod:`follower.analysis.planner_figures`, the
+shared pieces in :mod:`follower.analysis.figure_style`; both are re-exported here.
+
 Every function takes a :class:`~follower.analysis.run_data.RunData` and returns a
 ``matplotlib.figure.Figure`` (object API on an Agg canvas: no pyplot, no display; safe in
 scripts, tests and notebooks, where ``display(fig)`` shows it). Each drawn series carries a
@@ -16,47 +19,36 @@ it was LOST.
 import math
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 from matplotlib.transforms import Affine2D
 
+from follower.analysis.figure_style import (  # noqa: F401  (re-exported)
+    ESTIMATE_COLOUR,
+    ODOMETRY_COLOUR,
+    ROBOT_COLOUR,
+    STATUS_BANDS,
+    TARGET_COLOUR,
+    new_figure,
+    scene_title,
+    shade_status,
+)
+from follower.analysis.planner_figures import (  # noqa: F401  (re-exported)
+    closest_approach_time,
+    plot_steering,
+    plot_vfh,
+    vfh_inputs,
+)
 from follower.analysis.run_data import (
     RunData,
     camera_xy_B,
     distance_bearing_channel,
-    lidar_mount_xy_yaw,
     loss_times,
     scene_to_world,
-    status_intervals,
     world_frame,
 )
-from follower.conventions import TrackStatus, rotation_2d
+from follower.conventions import TrackStatus
 from follower.evaluation.metrics import true_distance_bearing
-
-STATUS_BANDS = {TrackStatus.COASTING: ("0.6", 0.25, "coasting (unseen)"),
-                TrackStatus.LOST: ("tab:red", 0.2, "lost")}
-"""Track status -> (colour, alpha, label) of the background bands of the time plots."""
-
-ROBOT_COLOUR, ODOMETRY_COLOUR, TARGET_COLOUR, ESTIMATE_COLOUR = (
-    "black", "tab:red", "tab:blue", "tab:orange")
-
-
-def new_figure(*, figsize, **subplots) -> tuple[Figure, object]:
-    """A constrained-layout Figure on an Agg canvas and its ``subplots(**subplots)``."""
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, fig.subplots(**subplots)
-
-
-def shade_status(ax, run: RunData) -> None:
-    """Background bands where the track was COASTING or LOST (:data:`STATUS_BANDS`)."""
-    if "tracker.status" not in run.recording:
-        return
-    for value, (colour, alpha, label) in STATUS_BANDS.items():
-        for k, (a, b) in enumerate(status_intervals(run.recording["tracker.status"], value)):
-            ax.axvspan(a, b, color=colour, alpha=alpha, lw=0, label=label if k == 0 else None,
-                       gid=f"band_{value.name.lower()}")
 
 
 def frame_times(run: RunData) -> tuple[np.ndarray, np.ndarray]:
@@ -75,10 +67,6 @@ def _reference_distance_m(run: RunData) -> float:
     if run.scene is not None:
         return float(run.scene.follow.controller.reference_distance_m)
     return 1.0
-
-
-def _scene_title(run: RunData, what: str) -> str:
-    return f"{run.meta.get('scene_name', '')} (seed {run.meta.get('seed', '?')})\n{what}"
 
 
 # -- fig. 5.8: paths ----------------------------------------------------------------------
@@ -176,7 +164,7 @@ def plot_paths(run: RunData) -> Figure:
     ax.set_ylabel("y_W [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    ax.set_title(_scene_title(run, "paths in the world frame W (thesis fig. 5.8)"))
+    ax.set_title(scene_title(run, "paths in the world frame W (thesis fig. 5.8)"))
     return fig
 
 
@@ -221,7 +209,7 @@ def plot_estimate(run: RunData) -> Figure:
     ax.set_xlabel("t [s]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-    axes[0].set_title(_scene_title(run, "target position, Kalman estimate vs truth "
+    axes[0].set_title(scene_title(run, "target position, Kalman estimate vs truth "
                                         "(thesis fig. 5.3)"))
     return fig
 
@@ -263,7 +251,7 @@ def plot_distance(run: RunData) -> Figure:
     title = "distance to the marker (thesis fig. 5.4)"
     if mean is not None:
         title += f"; mean {mean:.2f} m (thesis 0.95 m)"
-    ax.set_title(_scene_title(run, title))
+    ax.set_title(scene_title(run, title))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("distance [m]")
     ax.grid(True, alpha=0.3)
@@ -303,7 +291,7 @@ def plot_bearing(run: RunData) -> Figure:
     title = "bearing of the marker, positive left (thesis fig. 5.5)"
     if mean is not None:
         title += f"; mean {mean:.4f} rad (thesis 0.0023)"
-    ax.set_title(_scene_title(run, title))
+    ax.set_title(scene_title(run, title))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("bearing [rad]")
     ax.grid(True, alpha=0.3)
@@ -352,116 +340,7 @@ def plot_odometry(run: RunData) -> Figure:
                      else "odometry error")
     lines = ax_err.get_lines() + ax_h.get_lines()
     ax_err.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="upper left")
-    fig.suptitle(_scene_title(run, "odometry vs truth"))
-    return fig
-
-
-# -- figs. 4.1, 4.2: VFH+ at a chosen time -----------------------------------------------
-
-
-def closest_approach_time(run: RunData) -> float:
-    """Time of the smallest clearance to an obstacle (the default moment for the VFH+ figure)."""
-    clearance = run.recording["robot.clearance"]
-    return float(clearance.t[int(np.argmin(clearance["min_distance_m"]))])
-
-
-def vfh_inputs(run: RunData, time_s: float):
-    """What the planner had at the scan nearest ``time_s``: ``(t_scan, ranges, angles,
-    max_range_m, target_B, mount_xy_yaw, params)``.
-
-    The target is the tracker's estimate moved into B with the odometry pose (what the
-    planner reads); the beams are the run's lidar (``meta.json``'s ``lidar`` block, the rest
-    of the lidar from the scene); the mount is ``meta.json``'s.
-    """
-    import dataclasses
-
-    from follower.planning.vfh import VfhParams
-    from follower.sensors.lidar import LidarParams, beam_angles
-
-    rec = run.recording
-    scans = rec["lidar.scan"]
-    j = int(np.argmin(np.abs(scans.t - time_s)))
-    t = float(scans.t[j])
-    lidar = run.scene.follow.lidar if run.scene is not None else LidarParams()
-    lidar = dataclasses.replace(lidar, **{k: run.meta["lidar"][k] for k in
-                                          ("num_beams", "rate_hz", "max_range_m")})
-    x, y, h = rec["robot.pose_odometry"].at(t)
-    target_W = rec["tracker.estimate"].at(t)[:2]
-    target_B = rotation_2d(-h) @ (target_W - [x, y])
-    params = run.scene.follow.vfh if run.scene is not None else VfhParams()
-    return (t, scans.data[j], beam_angles(lidar), float(lidar.max_range_m), target_B,
-            lidar_mount_xy_yaw(run.meta), params)
-
-
-def plot_vfh(run: RunData, time_s: float | None = None):
-    """Thesis figs. 4.1-4.2: the local grid and the polar histogram at ``time_s``.
-
-    One VFH+ step recomputed from the logged scan nearest ``time_s`` (default: the closest
-    approach to an obstacle) with the odometry pose and the tracker estimate of that time
-    (:func:`vfh_inputs`). The recomputed step has no hysteresis memory of the run, so its
-    binary histogram can differ from the one the robot used; the recorded direction is in
-    the title beside the recomputed one. Drawn by :mod:`follower.planning.vfh_plot`.
-
-    Returns:
-        ``(Figure, VfhResult)``.
-    """
-    from follower.planning.vfh_plot import plot_scan
-
-    if time_s is None:
-        time_s = closest_approach_time(run)
-    t, ranges, angles, max_range_m, target_B, mount, params = vfh_inputs(run, time_s)
-    fig, result = plot_scan(ranges, angles, max_range_m, target_B, params, mount_xy_yaw=mount)
-    recorded = ""
-    if "planner.steering" in run.recording:
-        d = run.recording["planner.steering"].at(t)
-        recorded = (f"; recorded: direction {math.degrees(d[0]):+.1f} deg, "
-                    f"speed factor {d[2]:.2f}")
-    fig.suptitle(f"{run.meta.get('scene_name', '')}: VFH+ at t = {t:.1f} s (thesis figs. "
-                 f"4.1-4.2)\nrecomputed: direction {math.degrees(result.direction_rad):+.1f} deg, "
-                 f"way {'free' if result.free_way else 'blocked'}, speed factor "
-                 f"{result.speed_factor:.2f}{recorded}")
-    return fig, result
-
-
-# -- what the planner and the controller did over time --------------------------------------
-
-
-def plot_steering(run: RunData) -> Figure:
-    """The planner's and the controller's outputs over time (why the robot went where it went).
-
-    Top: ``steering_direction`` (VFH+'s chosen direction in B) and ``tracker_bearing``
-    [deg]; middle: ``speed_factor`` and ``free_way``; bottom: the controller's command
-    ``command_v`` [m/s] and ``command_omega`` [rad/s].
-    """
-    rec = run.recording
-    fig, axes = new_figure(figsize=(9, 7.5), nrows=3, sharex=True)
-    steering = rec["planner.steering"]
-    shade_status(axes[0], run)
-    axes[0].plot(steering.t, np.degrees(steering["direction_rad"]), "-", color="black",
-                 gid="steering_direction", label="VFH+ direction")
-    db = distance_bearing_channel(rec)
-    if db is not None:
-        axes[0].plot(db.t, np.degrees(db["bearing_rad"]), "--", color=ESTIMATE_COLOUR,
-                     gid="tracker_bearing", label="target bearing (tracker)")
-    axes[0].set_ylabel("direction in B [deg]")
-    axes[0].legend(fontsize=8, loc="best")
-    shade_status(axes[1], run)
-    axes[1].plot(steering.t, steering["speed_factor"], "-", color="tab:green",
-                 gid="speed_factor", label="speed factor")
-    axes[1].plot(steering.t, steering["free_way"], drawstyle="steps-post", color="tab:blue",
-                 lw=0.8, gid="free_way", label="free way to the target")
-    axes[1].set_ylim(-0.05, 1.05)
-    axes[1].legend(fontsize=8, loc="best")
-    command = rec["controller.command"]
-    shade_status(axes[2], run)
-    axes[2].plot(command.t, command["v_mps"], "-", gid="command_v", label="v [m/s]")
-    axes[2].plot(command.t, command["omega_radps"], "-", gid="command_omega",
-                 label="omega [rad/s]")
-    axes[2].set_xlabel("t [s]")
-    axes[2].legend(fontsize=8, loc="best")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-    axes[0].set_title(_scene_title(run, "planner and controller"))
+    fig.suptitle(scene_title(run, "odometry vs truth"))
     return fig
 
 
