@@ -29,9 +29,10 @@ cannot stop dead either: braking at ``a_t`` it still covers ``v_t^2 / (2 a_t)``.
 may be as fast as it can be and still stop ``margin`` inside the reference behind a target
 that brakes at ``a_t``::
 
-    v <= sqrt(2 a_brake (e_d + margin) + (a_brake / a_t) v_t^2)
+    v <= sqrt(2 a_brake (e_d + margin) + (a_brake / a_t) v_t^2),  v_t = max(0, v_track - a_t lag)
 
-(``a_t = target_decel_mps2``; 0 drops the second term: the target may stop dead). Without
+(``a_t = target_decel_mps2``; 0 drops the second term: the target may stop dead; ``v_t`` is
+the tracked speed less what the target may have shed in the tracker's lag). Without
 the term, the cap alone makes the robot trail a 1.2 m/s walker by ~0.4 m.
 
 ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
@@ -83,6 +84,9 @@ class FollowParams:
             human stop) follows closer (park sweep, 12 variants: median mean distance 1.46
             against 1.56 m) but ends closer after a stop (median minimum 0.56 against
             0.71 m), so it is off.
+        target_speed_lag_s: how far the tracked speed lags a braking target [s] (~0.35 s on
+            person_stops' stop); the cap takes the target's speed as ``a_t`` times this
+            lower, the speed it may have braked to meanwhile.
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         bearing_feedforward: add the line of sight's turn rate from the target's estimated
             motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle
@@ -114,6 +118,7 @@ class FollowParams:
     braking_decel_mps2: float = 1.2
     braking_margin_m: float = 0.1
     target_decel_mps2: float = 0.0
+    target_speed_lag_s: float = 0.35
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
@@ -137,7 +142,8 @@ class FollowParams:
             "coast_catch_up_mps": Range(0.0, 10.0), "search_omega_radps": Range(0.0, 20.0),
             "braking_decel_mps2": Range(0.0, 20.0), "target_decel_mps2": Range(0.0, 20.0),
             "search_arrive_m": Range(0.0, 10.0), "braking_margin_m": Range(0.0, 10.0),
-            "lead_time_s": Range(0.0, 5.0), "period_s": Range(1e-3, 10.0),
+            "lead_time_s": Range(0.0, 5.0), "target_speed_lag_s": Range(0.0, 5.0),
+            "period_s": Range(1e-3, 10.0),
             "offset_s": Range(0.0, 10.0),
         })
         self.distance_pid.validate("FollowParams.distance_pid")
@@ -148,7 +154,8 @@ class FollowParams:
                 raise ValueError(f"FollowParams.{name} must be > 0, got {value}")
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
-                     "search_arrive_m", "coast_catch_up_mps", "target_decel_mps2"):
+                     "search_arrive_m", "coast_catch_up_mps", "target_decel_mps2",
+                     "target_speed_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -247,7 +254,10 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         target_stop = 0.0
         if params.target_decel_mps2 > 0 and math.isfinite(target_forward_speed_mps) \
                 and not searching:
-            target_stop = max(0.0, target_forward_speed_mps) ** 2 / params.target_decel_mps2
+            # The tracked speed lags a braking target: it may be slower by a_t * lag.
+            v_t = max(0.0, target_forward_speed_mps
+                      - params.target_decel_mps2 * params.target_speed_lag_s)
+            target_stop = v_t ** 2 / params.target_decel_mps2
         v_cap = min(v_cap, math.sqrt(2.0 * a * room + a * target_stop))
     v = min(v_cap, max(-params.max_reverse_mps, wanted))
     # Anti-windup over everything after the PID: the integral grows by the scale's share of

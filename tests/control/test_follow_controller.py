@@ -363,9 +363,16 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
 
 
 def test_the_braking_cap_leaves_room_for_the_target_s_own_stop():
-    """v <= sqrt(2 a (e_d + margin) + (a / a_t) v_t^2): a 2 m/s walker at 1.1 m."""
-    params = FollowParams(target_decel_mps2=1.5)
-    a, a_t = params.braking_decel_mps2, params.target_decel_mps2
+    """v <= sqrt(2 a (e_d + margin) + (a / a_t) v_t^2): a 2 m/s walker at 1.1 m, v_t the
+    tracked speed less a_t * target_speed_lag_s."""
+    lagging = FollowParams(target_decel_mps2=1.5)
+    a, a_t, lag = lagging.braking_decel_mps2, lagging.target_decel_mps2, \
+        lagging.target_speed_lag_s
+    assert lag > 0.0
+    v, _, _ = step(d=1.1, phi=0.0, forward=2.0, params=lagging)
+    np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
+                                            + a / a_t * (2.0 - a_t * lag)**2))
+    params = FollowParams(target_decel_mps2=1.5, target_speed_lag_s=0.0)
     v, _, _ = step(d=1.1, phi=0.0, forward=2.0, params=params)
     np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
                                             + a / a_t * 2.0**2))

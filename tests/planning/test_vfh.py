@@ -26,8 +26,9 @@ from follower.sensors.lidar import LidarParams, Primitive, RayCaster, beam_angle
 
 
 def thesis_vfh() -> VfhParams:
-    """The thesis's 15 deg sectors (s_max 6): the numbers below are worked out for them."""
-    return VfhParams(sector_deg=15.0, s_max_sectors=6)
+    """The thesis's 15 deg sectors (s_max 6) and its slowing in narrow valleys: the numbers
+    below are worked out for them."""
+    return VfhParams(sector_deg=15.0, s_max_sectors=6, min_speed_factor=0.3)
 
 
 LIDAR = LidarParams(range_noise_std_m=0.0)

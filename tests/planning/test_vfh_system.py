@@ -20,8 +20,9 @@ from follower.sensors.lidar_system import Lidar2d
 
 
 def thesis_vfh() -> VfhParams:
-    """The thesis's 15 deg sectors (s_max 6): the numbers below are worked out for them."""
-    return VfhParams(sector_deg=15.0, s_max_sectors=6)
+    """The thesis's 15 deg sectors (s_max 6) and its slowing in narrow valleys (as in
+    test_vfh.py): the numbers below are worked out for them."""
+    return VfhParams(sector_deg=15.0, s_max_sectors=6, min_speed_factor=0.3)
 
 
 LIDAR = LidarParams(range_noise_std_m=0.0)
