@@ -4,10 +4,11 @@
 
     color_image -> MarkerDetector -> measurement -> TargetTracker -> target_estimate ----+
     scan -> LidarPeopleDetector -> people (person candidates, B) -> PeopleMotion
-         -> people_motion (in W, with velocities) -> TargetTracker, SafetyLayer
+         -> people_motion (in W, with velocities) -> TargetTracker, VfhPlanner, SafetyLayer
     wheel_angles -> Odometry -> pose_estimate (to the tracker, the planner, the controller,
                                                PeopleMotion, the safety layer)
-    scan -> VfhPlanner (<- target_estimate) -> steering_direction, free_way, speed_factor
+    scan -> VfhPlanner (<- target_estimate, people_motion) -> steering_direction, free_way,
+            speed_factor
     TargetTracker + VfhPlanner -> FollowController -> SafetyLayer (<- people, scan)
                                                    -> velocity_command
 
@@ -158,6 +159,7 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.Connect(people.GetOutputPort("people"), motion.GetInputPort("people"))
     builder.Connect(pose, motion.GetInputPort("pose_estimate"))
     builder.Connect(motion.GetOutputPort("people_motion"), tracker.GetInputPort("people_motion"))
+    builder.Connect(motion.GetOutputPort("people_motion"), planner.GetInputPort("people_motion"))
     builder.Connect(tracker.GetOutputPort("target_estimate"),
                     planner.GetInputPort("target_estimate"))
     builder.Connect(pose, planner.GetInputPort("pose_estimate"))

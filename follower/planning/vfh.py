@@ -8,7 +8,7 @@ The steps, as in the thesis, with its loose ends fixed:
 
 0. *Target exclusion* (design rule 3): returns within ``target_exclusion_radius_m`` of the
    target's estimated position are removed first, so the followed person never blocks the
-   way to themself.
+   way to themself; so are those near people crossing the way (``crossing_B``).
 1. *Local grid*: square cells of ``cell_size_m`` centred on the robot, the active window is
    the disc of radius ``r_map = map_radius_m``. The certainty ``c_ij`` of a cell is the number
    of scan returns in it, capped at ``certainty_max`` (one scan, no memory).
@@ -77,6 +77,9 @@ class VfhParams:
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
         target_exclusion_radius_m: returns this close to the target estimate are removed [m].
+        crossing_exclusion_radius_m: returns this close to a person crossing the robot's way
+            are removed too (:mod:`follower.planning.crossing`; 0: plan round them) [m].
+        crossing_speed_mps: a person moving this fast across the line of sight crosses [m/s].
         min_speed_factor: the lowest speed factor in a narrow valley [1]. 1: no slowing (the
             thesis's 0.3 costs distance: park 1.36 -> 1.47 m, doorway 1.06 -> 1.30 m).
     """
@@ -95,6 +98,8 @@ class VfhParams:
     mu2: float = 2.0
     mu3: float = 2.0
     target_exclusion_radius_m: float = 0.5
+    crossing_exclusion_radius_m: float = 0.4
+    crossing_speed_mps: float = 0.4
     min_speed_factor: float = 1.0
 
     def validate(self) -> None:
@@ -102,8 +107,9 @@ class VfhParams:
 
         Ranges: ``map_radius_m`` [0.1, 20], ``cell_size_m`` [0.01, 1] with at most 200 cells
         per map radius (a 401 x 401 grid), ``sector_deg`` [1, 120] dividing 360,
-        ``robot_radius_m`` [0.01, 2], ``safety_distance_m`` and ``target_exclusion_radius_m``
-        [0, 5], ``magnitude_a`` [1, 1000], ``certainty_max`` 1-100, ``tau_low`` [1e-3, 1e6],
+        ``robot_radius_m`` [0.01, 2], ``safety_distance_m`` and the exclusion radii [0, 5],
+        ``crossing_speed_mps`` [0, 10], ``magnitude_a`` [1, 1000], ``certainty_max`` 1-100,
+        ``tau_low`` [1e-3, 1e6],
         ``tau_high`` [tau_low, 1e6], ``s_max_sectors`` 1-number of sectors, ``mu1``,
         ``mu2``, ``mu3`` [0, 1000] with mu1 > mu2 + mu3, ``min_speed_factor`` [0, 1].
         """
@@ -116,6 +122,8 @@ class VfhParams:
             "robot_radius_m": Range(0.01, 2.0),
             "safety_distance_m": Range(0.0, 5.0),
             "target_exclusion_radius_m": Range(0.0, 5.0),
+            "crossing_exclusion_radius_m": Range(0.0, 5.0),
+            "crossing_speed_mps": Range(0.0, 10.0),
             "magnitude_a": Range(1.0, 1000.0),
             "certainty_max": Range(1, 100, integer=True),
             "tau_low": Range(1e-3, 1e6),
@@ -129,15 +137,6 @@ class VfhParams:
         if self.map_radius_m / self.cell_size_m > 200.0:
             raise ValueError(f"VfhParams.cell_size_m must give at most 200 cells per "
                              f"map_radius_m, got {self.cell_size_m!r} for {self.map_radius_m!r}")
-        positive = ("map_radius_m", "cell_size_m", "sector_deg", "robot_radius_m")
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"VfhParams.{name} must be positive, got {value!r}")
-        for name in ("safety_distance_m", "target_exclusion_radius_m", "mu2", "mu3"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"VfhParams.{name} must be >= 0, got {value!r}")
         n = 360.0 / self.sector_deg
         if abs(n - round(n)) > 1e-9 or round(n) < 3:
             raise ValueError(f"VfhParams.sector_deg must divide 360 into >= 3 sectors, got "
@@ -148,11 +147,6 @@ class VfhParams:
         if not (math.isfinite(self.magnitude_a) and self.magnitude_a >= 1.0):
             raise ValueError(f"VfhParams.magnitude_a must be >= 1 (a - b r_map^2 = 1 with "
                              f"b >= 0), got {self.magnitude_a!r}")
-        if int(self.certainty_max) != self.certainty_max or self.certainty_max < 1:
-            raise ValueError(f"VfhParams.certainty_max must be a positive integer, got "
-                             f"{self.certainty_max!r}")
-        if not (math.isfinite(self.tau_low) and self.tau_low > 0.0):
-            raise ValueError(f"VfhParams.tau_low must be positive, got {self.tau_low!r}")
         if not (math.isfinite(self.tau_high) and self.tau_high >= self.tau_low):
             raise ValueError(f"VfhParams.tau_high must be >= tau_low, got {self.tau_high!r}")
         if (int(self.s_max_sectors) != self.s_max_sectors or self.s_max_sectors < 1
@@ -162,9 +156,6 @@ class VfhParams:
         if not (math.isfinite(self.mu1) and self.mu1 > self.mu2 + self.mu3):
             raise ValueError(f"VfhParams.mu1 must exceed mu2 + mu3 (eq. 4.10), got mu1="
                              f"{self.mu1!r}, mu2={self.mu2!r}, mu3={self.mu3!r}")
-        if not 0.0 <= self.min_speed_factor <= 1.0:
-            raise ValueError(f"VfhParams.min_speed_factor must be in [0, 1], got "
-                             f"{self.min_speed_factor!r}")
 
     @property
     def num_sectors(self) -> int:
@@ -240,10 +231,12 @@ def scan_to_points(ranges, angles, max_range_m: float, mount_xy_yaw=(0.0, 0.0, 0
 
 
 def exclude_target(points_B, target_B, radius_m: float):
-    """Splits points into ``(kept, removed)``: removed = within ``radius_m`` of the target."""
+    """Splits points into ``(kept, removed)``: removed = within ``radius_m`` of the target
+    (or of any of several, ``target_B`` (M, 2))."""
     points_B = np.asarray(points_B, dtype=float).reshape(-1, 2)
-    delta = points_B - np.asarray(target_B, dtype=float).reshape(1, 2)
-    near = np.einsum("ij,ij->i", delta, delta) <= radius_m * radius_m
+    centres = np.asarray(target_B, dtype=float).reshape(-1, 2)
+    delta = points_B[:, None, :] - centres[None, :, :]
+    near = np.any(np.einsum("ijk,ijk->ij", delta, delta) <= radius_m * radius_m, axis=1)
     return points_B[~near], points_B[near]
 
 
@@ -390,7 +383,7 @@ def _target_valley_speed_factor(binary, target_sector: float, params: VfhParams)
 
 
 def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,
-             previous_direction_rad: float | None = None) -> VfhResult:
+             previous_direction_rad: float | None = None, crossing_B=None) -> VfhResult:
     """One VFH+ step from scan returns ``points_B`` (K, 2) and the target ``target_B`` (2,).
 
     Args:
@@ -399,6 +392,8 @@ def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,
         params: :class:`VfhParams`.
         previous_binary: the previous binary histogram (hysteresis), None = all free.
         previous_direction_rad: the previous choice in the robot frame now [rad], None = 0.
+        crossing_B: (M, 2) people crossing the robot's way, in B [m]: their returns are
+            removed as the target's are (``crossing_exclusion_radius_m``).
 
     Returns:
         A :class:`VfhResult`.
@@ -407,6 +402,9 @@ def vfh_step(points_B, target_B, params: VfhParams, previous_binary=None,
     alpha = params.sector_rad
     target_B = np.asarray(target_B, dtype=float).reshape(2)
     kept, removed = exclude_target(points_B, target_B, params.target_exclusion_radius_m)
+    if crossing_B is not None and np.size(crossing_B) and params.crossing_exclusion_radius_m > 0:
+        kept, passing = exclude_target(kept, crossing_B, params.crossing_exclusion_radius_m)
+        removed = np.r_[removed, passing]
     grid = certainty_grid(kept, params)
     primary = primary_histogram(grid, params)
     binary = binary_histogram(primary, previous_binary, params.tau_low, params.tau_high)

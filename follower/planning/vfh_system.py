@@ -15,6 +15,8 @@ from follower.conventions import (
     rotation_2d,
     wrap_angle,
 )
+from follower.perception.people_motion import PEOPLE_MOTION_SIZE, unpack
+from follower.planning.crossing import crossing_people
 from follower.planning.vfh import VfhParams, VfhResult, scan_to_points, vfh_step
 from follower.sensors.lidar import LidarParams, beam_angles
 
@@ -37,6 +39,7 @@ class VfhPlanner(LeafSystem):
         - scan
         - target_estimate
         - pose_estimate
+        - people_motion (optional)
         output_ports:
         - steering_direction
         - free_way
@@ -50,6 +53,10 @@ class VfhPlanner(LeafSystem):
       (:func:`~follower.sensors.lidar.beam_angles`).
     * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in W.
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W.
+    * ``people_motion``: the lidar's person candidates in W with velocities
+      (:mod:`follower.perception.people_motion`); those crossing the robot's way
+      (:func:`~follower.planning.crossing.crossing_people`) are left off the map. Optional:
+      unconnected, the planner plans round everyone.
     * ``steering_direction``: ``[theta_rad]``, the chosen direction in B, positive left.
     * ``free_way``: ``[1.0]`` if nothing is within ``robot_radius + safety`` of the straight
       way to the target, else ``[0.0]``.
@@ -100,6 +107,8 @@ class VfhPlanner(LeafSystem):
         self._target_estimate_input = self.DeclareVectorInputPort("target_estimate",
                                                                   TARGET_ESTIMATE_SIZE)
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate", POSE_SIZE)
+        self._people_motion_input = self.DeclareVectorInputPort("people_motion",
+                                                                PEOPLE_MOTION_SIZE)
 
         self._steering_index = self.DeclareDiscreteState(SCALAR_SIZE)
         self._free_way_index = self.DeclareDiscreteState([1.0])
@@ -139,8 +148,13 @@ class VfhPlanner(LeafSystem):
         previous = context.get_discrete_state(self._previous_index).get_value()
         previous_B = wrap_angle(previous[1] - heading) if previous[0] > 0.5 else None
         binary = context.get_discrete_state(self._binary_index).get_value()
+        crossing_B = None
+        if self._people_motion_input.HasValue(context):
+            crossing_W = crossing_people(unpack(self._people_motion_input.Eval(context)),
+                                         pose_W[:2], self._params.crossing_speed_mps)
+            crossing_B = (crossing_W - pose_W[:2]) @ rotation_2d(-heading).T
         return vfh_step(points_B, target_B, self._params, previous_binary=binary,
-                        previous_direction_rad=previous_B)
+                        previous_direction_rad=previous_B, crossing_B=crossing_B)
 
     def _update(self, context, discrete_state):
         result = self.compute(context)

@@ -70,7 +70,7 @@ def step(dut, context):
 def test_ports_rate_and_initial_outputs():
     dut, context = make()
     assert [dut.get_input_port(i).get_name() for i in range(dut.num_input_ports())] == [
-        "scan", "target_estimate", "pose_estimate"]
+        "scan", "target_estimate", "pose_estimate", "people_motion"]
     assert dut.GetInputPort("scan").size() == 360
     for name in ("steering_direction", "free_way", "speed_factor"):
         assert dut.GetOutputPort(name).size() == 1
