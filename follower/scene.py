@@ -142,6 +142,7 @@ PATH_RANGES = {
     "speed_mps": Range(0.05, PathSpec.HUMAN_MAX_SPEED_MPS),
     "start_time_s": Range(0.0, 3600.0),
     "turn_time_s": Range(0.0, 10.0),
+    "stop_decel_mps2": Range(0.0, 20.0),
     "max_turn_rate_degps": Range(1.0, 3600.0),
 }
 MARKER_RANGES = {
@@ -283,7 +284,7 @@ def _validate(scene: Scene, filename: str, lines: dict[str, int], base_dir: Path
             fail(here, "a path needs waypoints_m (at least 2 points) or samples_txy "
                  "(at least 2 samples [t_s, x_m, y_m])")
         if path.samples_txy:
-            for name in ("speed_mps", "start_time_s", "turn_time_s"):
+            for name in ("speed_mps", "start_time_s", "turn_time_s", "stop_decel_mps2"):
                 if getattr(path, name) != getattr(default, name):
                     fail(f"{here}.{name}", "is for waypoints_m paths: samples_txy carry "
                          "their own times")

@@ -93,6 +93,8 @@ class PathSpec:
         speed_mps: walking speed along the path.
         start_time_s: the person stands at the first waypoint until then.
         turn_time_s: time spent turning the body at each corner (centred on the corner).
+        stop_decel_mps2: the walker slows to a stop at the last waypoint at this rate [m/s^2]
+            (1: a stop from 1 m/s takes about a second, two steps; 0: stops dead).
         samples_txy: [[t, x, y], ...] timed samples, e.g. a recorded pedestrian track [s, m, m]:
             at least two, times >= 0 and strictly increasing, at most
             ``HUMAN_MAX_SPEED_MPS`` between consecutive samples. The body passes through
@@ -110,6 +112,7 @@ class PathSpec:
     speed_mps: float = 1.0
     start_time_s: float = 0.0
     turn_time_s: float = 0.6
+    stop_decel_mps2: float = 1.0
     samples_txy: list[list[float]] = field(default_factory=list)
     max_turn_rate_degps: float = 180.0
 

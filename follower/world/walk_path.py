@@ -34,7 +34,8 @@ def segment_headings(waypoints: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
 
 def walk_knots(
-    waypoints_m, *, speed_mps: float, start_time_s: float = 0.0, turn_time_s: float = 0.6
+    waypoints_m, *, speed_mps: float, start_time_s: float = 0.0, turn_time_s: float = 0.6,
+    stop_decel_mps2: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Times ``t`` (K,) and joint positions ``q`` (3, K) of the walk.
 
@@ -44,6 +45,10 @@ def walk_knots(
         start_time_s: the person stands at the first waypoint until then [s].
         turn_time_s: duration of the yaw change at each corner [s]; limited to half of each
             adjacent segment's duration so turns never overlap.
+        stop_decel_mps2: the walker slows to a stop at the last waypoint at this uniform
+            deceleration [m/s^2] (0: stops dead), starting ``v^2 / (2 a)`` before it, and
+            arrives ``v / (2 a)`` later than at full speed; harder if the last segment (after
+            its corner turn) is too short for it.
 
     Returns:
         (t, q): strictly increasing knot times [s] and positions [m, m, rad].
@@ -77,8 +82,11 @@ def walk_knots(
         else:
             times.append(t_way[i])
             qs.append((w[i, 0], w[i, 1], headings[i]))
-    times.append(t_way[-1])
-    qs.append((w[-1, 0], w[-1, 1], headings[-1]))
+    if stop_decel_mps2 > 0.0:
+        _append_stop(times, qs, w[-1], headings[-1], t_way[-1], speed_mps, stop_decel_mps2)
+    else:
+        times.append(t_way[-1])
+        qs.append((w[-1, 0], w[-1, 1], headings[-1]))
     t = np.asarray(times)
     q = np.asarray(qs).T
     if t[-1] <= t[0] or np.any(np.diff(t) <= 0):
@@ -87,16 +95,37 @@ def walk_knots(
         t, q = t[order], q[:, order]
     return t, q
 
+def stop_duration(speed_mps: float, room_s: float, stop_decel_mps2: float) -> tuple[float, float]:
+    """``(braking time, deceleration)`` of a uniform stop from ``speed_mps`` that begins at
+    most ``room_s`` (of full-speed walking) before the end: ``v / a`` at ``a``, or harder."""
+    decel = max(stop_decel_mps2, speed_mps / (2.0 * max(room_s, 1e-9)))
+    return speed_mps / decel, decel
+
+
+def _append_stop(times, qs, end, heading, t_end, speed, decel):
+    """Knots of a uniform stop at ``end`` (walked at ``speed``, reaching it at ``t_end`` at
+    full speed), every :data:`KNOT_PERIOD_S`."""
+    duration, decel = stop_duration(speed, t_end - times[-1], decel)
+    t_brake = t_end - 0.5 * duration  # full speed until here; at rest at t_brake + duration
+    unit = np.array([math.cos(heading), math.sin(heading)])
+    for tau in np.linspace(0.0, duration, max(2, int(math.ceil(duration / KNOT_PERIOD_S)) + 1)):
+        left = 0.5 * decel * (duration - tau) ** 2  # distance still to go
+        times.append(t_brake + tau)
+        qs.append((end[0] - left * unit[0], end[1] - left * unit[1], heading))
+
+
 def position_at(t: np.ndarray, q: np.ndarray, time_s) -> np.ndarray:
     """Linear interpolation of the knots at ``time_s`` (held at the ends): (3,) or (3, M)."""
     time_s = np.asarray(time_s, dtype=float)
     out = np.stack([np.interp(time_s, t, q[k]) for k in range(q.shape[0])])
     return out
 
-def path_duration(waypoints_m, speed_mps: float, start_time_s: float = 0.0) -> float:
-    """Time [s] at which the walk ends."""
+def path_duration(waypoints_m, speed_mps: float, start_time_s: float = 0.0,
+                  stop_decel_mps2: float = 0.0) -> float:
+    """Time [s] at which the walk ends (with a stop at ``stop_decel_mps2`` that has room)."""
     w = np.asarray(waypoints_m, dtype=float).reshape(-1, 2)
-    return start_time_s + float(np.sum(np.linalg.norm(np.diff(w, axis=0), axis=1))) / speed_mps
+    end = start_time_s + float(np.sum(np.linalg.norm(np.diff(w, axis=0), axis=1))) / speed_mps
+    return end + (0.5 * speed_mps / stop_decel_mps2 if stop_decel_mps2 > 0.0 else 0.0)
 
 def sample_velocities(t: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Velocities (N, 2) [m/s] at timed samples for a C1 cubic Hermite spline through them.
@@ -231,7 +260,8 @@ def path_knots(path, *, lead_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         return timed_knots(path.samples_txy, lead_s=lead_s,
                            max_turn_rate_radps=math.radians(path.max_turn_rate_degps))
     return walk_knots(path.waypoints_m, speed_mps=path.speed_mps,
-                      start_time_s=path.start_time_s, turn_time_s=path.turn_time_s)
+                      start_time_s=path.start_time_s, turn_time_s=path.turn_time_s,
+                      stop_decel_mps2=path.stop_decel_mps2)
 
 
 __all__ = ["walk_knots", "position_at", "path_duration", "segment_headings", "timed_knots",

@@ -251,7 +251,9 @@ def test_path_knots_of_a_waypoint_path_are_walk_knots_whatever_the_lead():
     path = PathSpec(waypoints_m=[[0.0, 0.0], [3.0, 0.0], [3.0, -2.0]], speed_mps=1.1,
                     start_time_s=0.4, turn_time_s=0.5)
     t1, q1 = path_knots(path, lead_s=0.01)
-    t2, q2 = walk_knots(path.waypoints_m, speed_mps=1.1, start_time_s=0.4, turn_time_s=0.5)
+    t2, q2 = walk_knots(path.waypoints_m, speed_mps=1.1, start_time_s=0.4, turn_time_s=0.5,
+                        stop_decel_mps2=path.stop_decel_mps2)
+    assert path.stop_decel_mps2 > 0.0  # the default: a human stop
     np.testing.assert_array_equal(t1, t2)
     np.testing.assert_array_equal(q1, q2)
     timed = PathSpec(samples_txy=[[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]], max_turn_rate_degps=90.0)
@@ -259,3 +261,38 @@ def test_path_knots_of_a_waypoint_path_are_walk_knots_whatever_the_lead():
     t4, q4 = timed_knots(timed.samples_txy, max_turn_rate_radps=math.pi / 2, lead_s=0.01)
     np.testing.assert_array_equal(t3, t4)
     np.testing.assert_array_equal(q3, q4)
+
+
+def test_a_walker_slows_to_a_stop_at_the_last_waypoint():
+    """Uniform deceleration: full speed until v^2 / (2a) before the end, at rest there
+    v / (2a) later than a dead stop, the speed falling linearly at a."""
+    from follower.world.walk_path import position_at
+
+    v, a = 0.8, 1.0
+    t, q = walk_knots([[0.0, 0.0], [4.0, 0.0]], speed_mps=v, start_time_s=1.0,
+                      stop_decel_mps2=a)
+    np.testing.assert_allclose(t[-1], 1.0 + 4.0 / v + v / (2 * a))
+    np.testing.assert_allclose(t[-1], path_duration([[0, 0], [4, 0]], v, 1.0, a))
+    np.testing.assert_allclose(q[:2, -1], [4.0, 0.0], atol=1e-12)
+    times = np.linspace(1.0 + 0.1, t[-1] - 0.1, 400)
+    x = position_at(t, q, times)[0]
+    speed = np.gradient(x, times)
+    t_brake = t[-1] - v / a
+    walking, braking = times < t_brake - 0.05, times > t_brake + 0.05
+    np.testing.assert_allclose(speed[walking], v, atol=1e-6)
+    np.testing.assert_allclose(speed[braking], a * (t[-1] - times[braking]), atol=0.02)
+    np.testing.assert_allclose(position_at(t, q, t_brake)[0], 4.0 - v**2 / (2 * a),
+                               atol=1e-9)
+    assert np.all(np.diff(x) >= -1e-12)  # never walks back
+
+
+def test_a_stop_with_no_room_is_harder_and_stays_on_the_path():
+    # 0.3 m after a corner at 1.2 m/s: a 1 m/s^2 stop needs 0.72 m, so it brakes harder.
+    t, q = walk_knots([[0.0, 0.0], [3.0, 0.0], [3.0, 0.3]], speed_mps=1.2, turn_time_s=0.2,
+                      stop_decel_mps2=1.0)
+    assert np.all(np.diff(t) > 0)
+    np.testing.assert_allclose(q[:2, -1], [3.0, 0.3], atol=1e-12)
+    assert np.all(q[0, t > 3.0 / 1.2] >= 3.0 - 1e-9)  # no corner cut
+    dead_t, _ = walk_knots([[0.0, 0.0], [3.0, 0.0], [3.0, 0.3]], speed_mps=1.2,
+                           turn_time_s=0.2)
+    assert dead_t[-1] < t[-1] < dead_t[-1] + 1.2 / 2.0

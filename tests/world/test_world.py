@@ -43,7 +43,8 @@ def walker_scene() -> Scene:
     """Alice walks straight through the table, turns sharp right, stops; Bob crosses it."""
     alice = PersonSpec(name="alice", marker=MarkerPlacement(),
                        path=PathSpec(waypoints_m=[[0.0, 0.0], [6.0, 0.0], [6.0, -3.0]],
-                                     speed_mps=1.2, start_time_s=0.5))
+                                     speed_mps=1.2, start_time_s=0.5,
+                                     stop_decel_mps2=0.0))  # a dead stop: the PD's worst
     bob = PersonSpec(name="bob", path=PathSpec(waypoints_m=[[3.0, 2.0], [3.0, -2.0]],
                                                speed_mps=1.0))
     return Scene(robot=RobotSpec(start_xy_m=[-3.0, 3.0]), target=alice, passers_by=[bob],
