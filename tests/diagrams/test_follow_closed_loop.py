@@ -102,12 +102,12 @@ def test_same_seed_gives_an_identical_recording(tmp_path):
 
 @pytest.mark.xfail(strict=True, reason=(
     "limitation: the braking cap trades the distance kept behind a walker against the "
-    "distance kept after a dead stop (scenes/empty.yaml, the path ends at ~15.8 s at "
-    "0.8 m/s with no slowing down): with a 0.2 m margin it walks at 1.06 m and stops at "
-    "0.71 m, with the default 0.1 m it walks at 1.16 m and stops at 0.81 m. A person who "
-    "slows down over a second (scenes/person_stops.yaml) is never closer than 0.86 m in "
-    "a 50-variant sweep. Both at once need a tracker that sees the stop "
-    "sooner than ~0.5 s"))
+    "distance kept after a stop (scenes/empty.yaml: 0.8 m/s, slowing to a stop at 1 m/s^2 "
+    "at ~15.8 s): it walks at 1.16 m and stops at 0.89 m. The cap's margin moves both "
+    "together (0.2 m: person_stops' 1.2 m/s stop ends below 0.85 m), and so does assuming "
+    "the target brakes (target_decel_mps2 1.2: empty walks at 1.04 m, person_stops' "
+    "closest 0.80 m over 10 variants): the tracked speed lags a stop by ~0.35 s. Both at "
+    "once need a tracker that sees the stop sooner"))
 def test_when_the_person_stops_the_robot_stops_near_the_reference(tmp_path):
     scene = load_scene(ROOT / "scenes" / "empty.yaml")
     result, _ = run_scene(scene, duration_s=18.0, asset_dir=tmp_path)
