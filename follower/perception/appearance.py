@@ -259,8 +259,9 @@ def fit_corners(gray: np.ndarray, quad: np.ndarray, model: SmoothModel, *,
     ys, xs = np.mgrid[y0:y1 + 1, x0:x1 + 1]
     pts = np.stack([xs.ravel(), ys.ravel()], axis=1).astype(np.float64)
     den = pts @ H0[2, :2] + H0[2, 2]
-    uv = np.stack([(pts @ H0[0, :2] + H0[0, 2]) / den, (pts @ H0[1, :2] + H0[1, 2]) / den],
-                  axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a pixel on the horizon: not kept
+        uv = np.stack([(pts @ H0[0, :2] + H0[0, 2]) / den,
+                       (pts @ H0[1, :2] + H0[1, 2]) / den], axis=1)
     keep = np.all((uv >= -ring) & (uv <= 1.0 + ring), axis=1)
     if np.sign(den.mean()) != 0:
         keep &= np.sign(den) == np.sign(den[keep].mean() if keep.any() else 1.0)
