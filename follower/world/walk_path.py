@@ -95,7 +95,7 @@ def walk_knots(
         t, q = t[order], q[:, order]
     return t, q
 
-def stop_duration(speed_mps: float, room_s: float, stop_decel_mps2: float) -> tuple[float, float]:
+def _stop_duration(speed_mps: float, room_s: float, stop_decel_mps2: float) -> tuple[float, float]:
     """``(braking time, deceleration)`` of a uniform stop from ``speed_mps`` that begins at
     most ``room_s`` (of full-speed walking) before the end: ``v / a`` at ``a``, or harder."""
     decel = max(stop_decel_mps2, speed_mps / (2.0 * max(room_s, 1e-9)))
@@ -105,7 +105,7 @@ def stop_duration(speed_mps: float, room_s: float, stop_decel_mps2: float) -> tu
 def _append_stop(times, qs, end, heading, t_end, speed, decel):
     """Knots of a uniform stop at ``end`` (walked at ``speed``, reaching it at ``t_end`` at
     full speed), every :data:`KNOT_PERIOD_S`."""
-    duration, decel = stop_duration(speed, t_end - times[-1], decel)
+    duration, decel = _stop_duration(speed, t_end - times[-1], decel)
     t_brake = t_end - 0.5 * duration  # full speed until here; at rest at t_brake + duration
     unit = np.array([math.cos(heading), math.sin(heading)])
     for tau in np.linspace(0.0, duration, max(2, int(math.ceil(duration / KNOT_PERIOD_S)) + 1)):
