@@ -40,7 +40,9 @@ hiding the target is not it; a track updated at every step follows the target th
 turn on the spot, whose velocity reverses); and of two or more candidates near the
 prediction of a track walking at ``lidar_static_min_speed_mps`` or more, those slower than
 ``lidar_standing_speed_mps`` are not it (a pillar as thin as a person, someone standing by
-the path: walking past them is not ambiguous). With ``lidar_velocity_sigma_mps`` > 0 the
+the path: walking past them is not ambiguous). A candidate that continues the last lidar
+update's (moved back along its velocity) is that body: no occluder, not velocity-gated.
+With ``lidar_velocity_sigma_mps`` > 0 the
 update measures the candidate's velocity too. The lidar never starts or re-acquires a
 track: identity comes only from the marker. Past ``max_lidar_only_s`` without the marker
 the track coasts and is lost as above.
@@ -111,19 +113,24 @@ class TrackState:
     last_seen_state: np.ndarray = field(default_factory=lambda: np.zeros(4))
     """The filtered [x, y, vx, vy] right after the last accepted measurement."""
     last_marker_s: float = -math.inf  # stamp of the last accepted marker measurement
+    last_lidar_s: float = -math.inf  # time of the last lidar update
+    last_lidar_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    """The candidate (in W) of the last lidar update."""
     source: UpdateSource = UpdateSource.NONE  # what updated the track at this step
 
     def bookkeeping(self) -> np.ndarray:
         """Timers and the stored pose as one vector (for a Drake discrete-state group).
 
-        13 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
-        vx, vy; the last marker time; the update source.
+        16 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
+        vx, vy; the last marker time; the last lidar update's time and candidate x, y; the
+        update source (last).
         """
         return np.array(
             [self.filter_time_s, self.last_stamp_s, self.last_seen_s, self.pose_time_s,
              *np.asarray(self.pose, dtype=float),
              *np.asarray(self.last_seen_state, dtype=float),
-             self.last_marker_s, float(self.source)]
+             self.last_marker_s, self.last_lidar_s,
+             *np.asarray(self.last_lidar_xy, dtype=float), float(self.source)]
         )
 
     @classmethod
@@ -142,7 +149,9 @@ class TrackState:
             pose=b[4:7].copy(),
             last_seen_state=b[7:11].copy(),
             last_marker_s=float(b[11]),
-            source=UpdateSource(int(round(b[12]))),
+            last_lidar_s=float(b[12]),
+            last_lidar_xy=b[13:15].copy(),
+            source=UpdateSource(int(round(b[15]))),
         )
 
     def position_sigma_m(self) -> float:
@@ -157,6 +166,8 @@ class StepReport:
     outcome: str  # "none", "stale", "invalid", "initialized", "accepted", "gated"
     mahalanobis_sq: float = math.nan
 
+
+_CONTINUITY_S = 0.5  #: [s] the latest a lidar update can be for a candidate to continue it
 
 #: Slack on time comparisons, so accumulated round-off in periodic times does not decide.
 _TIME_TOLERANCE_S = 1e-9
@@ -394,15 +405,17 @@ class TrackManager:
         people_W, velocity = people_W[finite], velocity[finite]
         close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
         standing, off = standing_and_off(velocity, s.mean[2:], p)
+        same = self._continuous(s, people_W, velocity, time_s)
         if s.status == TrackStatus.COASTING:
-            close &= ~off  # picked up again after a gap: it must move like the track
+            close &= ~off | same  # picked up again after a gap: it must move like the track
         if np.count_nonzero(close) > 1:
             close &= ~standing  # walking past a pillar or someone standing: not them
         if np.count_nonzero(close) != 1:  # none, or ambiguous: identity from the marker only
             return False
         near, near_velocity = people_W[close][0], velocity[close][0]
-        if occluders(near[None, :], s.mean[:2], robot_xy, p.lidar_occluder_margin_m,
-                     p.lidar_occluder_half_width_m)[0]:
+        if not same[close][0] and occluders(near[None, :], s.mean[:2], robot_xy,
+                                            p.lidar_occluder_margin_m,
+                                            p.lidar_occluder_half_width_m)[0]:
             return False  # someone in front of the target, hiding it: not the target
         R = np.eye(2) * p.lidar_sigma_m**2
         y, d2 = self.gate_distance(s, near, R)
@@ -416,8 +429,17 @@ class TrackManager:
             s.mean, s.covariance = kalman.update(s.mean, s.covariance, near, R)
         s.last_seen_s = time_s
         s.last_seen_state = s.mean.copy()
+        s.last_lidar_s, s.last_lidar_xy = time_s, near.copy()
         s.source = UpdateSource.LIDAR
         return True
+
+    def _continuous(self, s: TrackState, people_W, velocity, time_s: float) -> np.ndarray:
+        """Mask of the candidates moved back along their velocity near the last update's."""
+        dt = time_s - s.last_lidar_s
+        if not (self.params.lidar_continuity_m > 0.0 and 0.0 < dt <= _CONTINUITY_S):
+            return np.zeros(len(people_W), dtype=bool)
+        back = people_W - np.nan_to_num(velocity, nan=np.inf) * dt
+        return np.linalg.norm(back - s.last_lidar_xy, axis=1) <= self.params.lidar_continuity_m
 
     def _predict_to(self, s: TrackState, time_s: float) -> None:
         dt = time_s - s.filter_time_s

@@ -80,6 +80,11 @@ class TrackerParams:
             more than this is someone else (a passer-by crossing its way) [m/s].
         lidar_occluder_half_width_m: how far from the line of sight a body still hides the
             target [m] (two body radii: bob's 0.25 m covers half of alice's 0.4 m width).
+        lidar_continuity_m: a candidate that, moved back along its own velocity, lies this
+            close to the candidate of the last lidar update (at most 0.5 s before) is the
+            same body [m]: it is neither an occluder nor too fast for the velocity gate (a
+            person turning back towards the robot comes nearer on the line of sight, and
+            faster than the constant-velocity track can turn). 0: no continuity.
     """
 
     period_s: float = 0.1
@@ -107,6 +112,7 @@ class TrackerParams:
     lidar_standing_speed_mps: float = 0.25
     lidar_velocity_gate_mps: float = 1.2
     lidar_velocity_sigma_mps: float = 0.3
+    lidar_continuity_m: float = 0.25
 
     def validate(self) -> None:
         """Raises ValueError naming the first bad field.
@@ -121,8 +127,8 @@ class TrackerParams:
         ``lidar_sigma_m`` [1e-3, 10], ``lidar_ambiguity_radius_m`` [0, 10],
         ``max_lidar_only_s`` [0, 600], ``lidar_occluder_margin_m`` and
         ``lidar_occluder_half_width_m``, ``lidar_static_min_speed_mps``,
-        ``lidar_standing_speed_mps``, ``lidar_velocity_gate_mps`` and
-        ``lidar_velocity_sigma_mps`` [0, 10].
+        ``lidar_standing_speed_mps``, ``lidar_velocity_gate_mps``,
+        ``lidar_velocity_sigma_mps`` and ``lidar_continuity_m`` [0, 10].
         """
         from follower.ranges import Range, check_ranges
 
@@ -149,6 +155,7 @@ class TrackerParams:
             "lidar_static_min_speed_mps": Range(0.0, 10.0),
             "lidar_standing_speed_mps": Range(0.0, 10.0),
             "lidar_velocity_gate_mps": Range(0.0, 10.0),
+            "lidar_continuity_m": Range(0.0, 10.0),
             "lidar_velocity_sigma_mps": Range(0.0, 10.0),
         })
         positive = (

@@ -235,3 +235,43 @@ def test_measuring_the_candidates_velocity_keeps_a_person_who_turns_back():
     assert state.mean[2] < -0.8  # walking back
     worst_position_only, _ = go(0.0)
     assert worst_position_only > 1.0
+
+
+def turn_back(t):
+    """Walks +x at 1 m/s from (1.5, 0), turns round on the spot at t = 3 s (over 0.4 s, 0.3 m
+    to the side) and walks back towards the robot, nearly on its line of sight."""
+    if t < 3.0:
+        return np.array([1.5 + t, 0.0])
+    if t < 3.4:
+        a = np.pi * (t - 3.0) / 0.4
+        return np.array([4.5 + 0.15 * np.sin(a), 0.15 - 0.15 * np.cos(a)])
+    return np.array([4.5 - (t - 3.4), 0.3])
+
+
+def test_a_person_turning_back_on_the_line_of_sight_is_no_occluder_of_herself():
+    """The marker faces away after the turn. Walking back, she comes nearer on the line of
+    sight than the lagging prediction: a lone candidate in front of it, the occluder rule's
+    case. Continuity with the candidate of the last lidar update (moved back along its own
+    velocity) says it is the same body, and the track turns with her; without it the track
+    runs on and is lost."""
+    def go(continuity_m):
+        params = TrackerParams(camera_offset_m=[0.12, 0.0], lidar_continuity_m=continuity_m)
+        dut = TrackManager(params)
+        state, pose, worst, sources = dut.initial_state(), np.array([-1.0, 0.0, 0.0]), 0.0, []
+        for k in range(int(round(5.0 / DT)) + 1):
+            t = k * DT
+            a = turn_back(t)
+            v = (a - turn_back(t - 0.45)) / 0.45  # as PeopleMotion: 0.3-0.6 s back
+            state, _ = dut.step(state, time_s=t, pose=pose,
+                                measurement=marker(t, a, pose, t < 3.0),
+                                people_W=np.array([a]), people_velocity_W=np.array([v]))
+            worst = max(worst, float(np.linalg.norm(state.mean[:2] - a)))
+            sources.append(state.source)
+        return worst, state, sources
+
+    worst, state, sources = go(0.25)
+    assert worst < 0.5 and state.status == TrackStatus.TRACKING
+    assert state.mean[2] < -0.8  # walking back
+    assert all(s == UpdateSource.LIDAR for s in sources[-15:])
+    worst_without, _, _ = go(0.0)
+    assert worst_without > 1.0
