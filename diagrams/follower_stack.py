@@ -6,7 +6,8 @@
     scan -> LidarPeopleDetector -> people (person candidates, B) -> PeopleMotion
          -> people_motion (in W, with velocities) -> TargetTracker, VfhPlanner, SafetyLayer
     wheel_angles -> Odometry -> pose_estimate (to the tracker, the planner, the controller,
-                                               PeopleMotion, the safety layer)
+                                               PeopleMotion, the safety layer),
+                                twist_estimate (to the safety layer)
     scan -> VfhPlanner (<- target_estimate, people_motion) -> steering_direction, free_way,
             speed_factor
     TargetTracker + VfhPlanner -> FollowController -> SafetyLayer (<- people, scan)
@@ -184,6 +185,8 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.Connect(people.GetOutputPort("people"), safety.GetInputPort("people"))
     builder.Connect(motion.GetOutputPort("people_motion"), safety.GetInputPort("people_motion"))
     builder.Connect(pose, safety.GetInputPort("pose_estimate"))
+    builder.Connect(odometry.GetOutputPort("twist_estimate"),
+                    safety.GetInputPort("twist_estimate"))
     builder.ConnectInput("scan", safety.GetInputPort("scan"))
     builder.ExportOutput(safety.GetOutputPort("velocity_command"), "velocity_command")
     builder.ExportOutput(controller.GetOutputPort("velocity_command"), "follow_command")

@@ -30,9 +30,10 @@ and the raw returns behind the robot:
    the robot. For every candidate within ``yield_range_m`` walking at
    ``yield_min_speed_mps`` or more, the robot driving straight on at ``u`` and the person
    at their velocity ``w`` meet when the gap ``|p + (w - u e_x) tau|`` falls below
-   ``footprint_radius_m + yield_clearance_m`` within ``yield_horizon_s``. The forward
-   speed is the fastest of ``yield_speed_steps`` speeds from the command down to 0 with no
-   meeting (0 if none): the robot slows and lets them pass in front.
+   ``footprint_radius_m + yield_clearance_m`` within ``yield_horizon_s``; the robot gets
+   from its speed now (odometry) to ``u`` at ``brake_decel_mps2`` first. The forward speed is
+   the fastest of ``yield_speed_steps`` speeds from the command down to 0 with no meeting
+   (0 if none): the robot slows and lets them pass in front.
 
 The angular speed is never changed except that it is zeroed when the robot is stopped by
 rule 1 with someone inside its turning circle (the footprint radius plus
@@ -134,12 +135,26 @@ def nearest_ahead(people_B, half_width_m: float, footprint_radius_m: float = 0.0
 
 
 def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
-          horizon_s: float) -> bool:
+          horizon_s: float, from_speed_mps: float | None = None,
+          decel_mps2: float = math.inf) -> bool:
     """Whether the robot driving straight on at ``speed_mps`` and the person at
     ``velocity_B`` come closer than ``clearance_m`` within ``horizon_s`` (closed form: the
-    closest approach of a straight relative motion)."""
+    closest approach of a straight relative motion). With ``from_speed_mps`` (the robot's
+    speed now) the robot first changes speed to ``speed_mps`` at ``decel_mps2`` (sampled
+    every 0.02 s): a fast robot cannot stop where it stands, a slow one is late."""
     p = np.asarray(person_B, dtype=float)
-    rel = np.asarray(velocity_B, dtype=float) - np.array([speed_mps, 0.0])
+    w = np.asarray(velocity_B, dtype=float)
+    if from_speed_mps is not None and from_speed_mps != speed_mps and decel_mps2 < math.inf:
+        braking = min(abs(from_speed_mps - speed_mps) / decel_mps2, horizon_s)
+        tau = np.linspace(0.0, braking, int(math.ceil(braking / 0.02)) + 1)
+        x = from_speed_mps * tau \
+            + 0.5 * math.copysign(decel_mps2, speed_mps - from_speed_mps) * tau**2
+        gaps = np.hypot(p[0] + w[0] * tau - x, p[1] + w[1] * tau)
+        if np.any(gaps < clearance_m):
+            return True
+        p = p + w * braking - np.array([x[-1], 0.0])
+        horizon_s -= braking
+    rel = w - np.array([speed_mps, 0.0])
     rel2 = float(rel @ rel)
     tau = 0.0 if rel2 < 1e-12 else min(max(-float(p @ rel) / rel2, 0.0), horizon_s)
     closest = p + rel * tau
@@ -147,9 +162,12 @@ def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
 
 
 def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
-                params: SafetyParams) -> float:
+                params: SafetyParams, current_speed_mps: float | None = None) -> float:
     """Rule 3: the fastest speed in [0, v_mps] that meets nobody who walks (v_mps itself if
-    nobody walks near or the command is not forward)."""
+    nobody walks near or the command is not forward), reached from ``current_speed_mps``
+    (default: ``v_mps``) at ``brake_decel_mps2``."""
+    if current_speed_mps is None or not math.isfinite(current_speed_mps):
+        current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
         return v_mps
     people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
@@ -161,7 +179,9 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
         return v_mps
     clearance = footprint_radius_m + params.yield_clearance_m
     for u in np.linspace(v_mps, 0.0, params.yield_speed_steps):
-        if not any(meets(p, w, float(u), clearance, params.yield_horizon_s)
+        if not any(meets(p, w, float(u), clearance, params.yield_horizon_s,
+                         from_speed_mps=current_speed_mps,
+                         decel_mps2=params.brake_decel_mps2)
                    for p, w in zip(people_B[walking], velocities_B[walking], strict=True)):
             return float(u)
     return 0.0
@@ -178,7 +198,8 @@ def speed_cap(distance_m: float, params: SafetyParams) -> float:
 
 def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                  footprint_radius_m: float, params: SafetyParams,
-                 velocities_B=None) -> tuple[float, float, int]:
+                 velocities_B=None, current_speed_mps: float | None = None
+                 ) -> tuple[float, float, int]:
     """The command after the safety layer, and which rule acted (:data:`NONE`,
     :data:`BRAKING_CAP`, :data:`GIVING_WAY`, :data:`YIELDING`).
 
@@ -191,6 +212,8 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
         velocities_B: (N, 2) the candidates' velocities over the ground in B's axes [m/s]
             (a NaN one counts as standing); None (all unknown): everyone close ahead is
             given way to, and rule 3 is off.
+        current_speed_mps: the robot's forward speed now (odometry), for rule 3; None: the
+            command's.
     """
     if not params.enabled:
         return v_mps, omega_radps, NONE
@@ -223,7 +246,8 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
             if nearest <= footprint_radius_m + params.turn_clearance_m:
                 omega_radps = 0.0
     if known:
-        slower = yield_speed(v_mps, people_B, velocities_B, footprint_radius_m, params)
+        slower = yield_speed(v_mps, people_B, velocities_B, footprint_radius_m, params,
+                             current_speed_mps)
         if slower < v_mps:
             v_mps, rule = slower, YIELDING
     return v_mps, omega_radps, rule

@@ -22,6 +22,7 @@ class SafetyLayer(LeafSystem):
         - scan
         - people_motion
         - pose_estimate
+        - twist_estimate (optional)
         output_ports:
         - velocity_command
         - safety_action
@@ -35,6 +36,8 @@ class SafetyLayer(LeafSystem):
       (:class:`~follower.perception.people_motion_system.PeopleMotion`).
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W (odometry), to turn the
       velocities into B's axes.
+    * ``twist_estimate``: ``[v_mps, omega_radps]`` (odometry): the speed rule 3 starts from.
+      Optional: unconnected, the command's speed.
     * ``velocity_command`` (output): ``[v_mps, omega_radps]`` after
       :func:`~follower.control.safety.safe_command` (direct feedthrough).
     * ``safety_action``: ``[rule]``, 0 none, 1 braking cap, 2 giving way, 3 yielding.
@@ -61,6 +64,8 @@ class SafetyLayer(LeafSystem):
             "people_motion", BasicVector(people_motion.PEOPLE_MOTION_SIZE))
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate",
                                                                 BasicVector(POSE_SIZE))
+        self._twist_estimate_input = self.DeclareVectorInputPort("twist_estimate",
+                                                                 BasicVector(2))
         self._velocity_command_output = self.DeclareVectorOutputPort(
             "velocity_command", BasicVector(VELOCITY_COMMAND_SIZE),
             lambda context, out: out.SetFromVector(self._apply(context)[:2]))
@@ -84,5 +89,7 @@ class SafetyLayer(LeafSystem):
         v, omega, rule = safe_command(
             float(v), float(omega), people_B=people_B, returns_B=points[hit],
             footprint_radius_m=self._footprint, params=self._params,
-            velocities_B=self._velocities_B(context, len(people_B)))
+            velocities_B=self._velocities_B(context, len(people_B)),
+            current_speed_mps=float(self._twist_estimate_input.Eval(context)[0])
+            if self._twist_estimate_input.HasValue(context) else None)
         return np.array([v, omega, float(rule)])

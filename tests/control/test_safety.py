@@ -135,3 +135,30 @@ def test_beside_the_robot_in_the_margin_is_passed_not_driven_into():
     ahead = [[0.45, -0.2]]
     assert safe_command(0.5, 0.0, people_B=ahead, returns_B=ahead, footprint_radius_m=FOOT,
                         params=P, velocities_B=[[0.0, 0.0]]) == (0.0, 0.0, 1)
+
+
+def test_slowing_down_takes_braking_first():
+    """A robot at v0 cannot stop where it stands: braking at a to rest it covers v0^2 / 2a.
+    A standing body D ahead is met iff D - v0^2 / (2a) < clearance."""
+    v0, a, clearance = 1.9, 1.2, 0.45
+    stop = v0**2 / (2 * a)
+    assert meets([stop + clearance - 0.02, 0.0], [0.0, 0.0], 0.0, clearance, 3.0,
+                 from_speed_mps=v0, decel_mps2=a)
+    assert not meets([stop + clearance + 0.02, 0.0], [0.0, 0.0], 0.0, clearance, 3.0,
+                     from_speed_mps=v0, decel_mps2=a)
+    assert not meets([stop + clearance - 0.02, 0.0], [0.0, 0.0], 0.0, clearance, 3.0)
+
+
+def test_a_fast_robot_yields_early_enough_to_let_a_crosser_pass():
+    """Someone crossing 2 m ahead at 0.9 m/s, the robot at 1.9 m/s: the speed rule 3 picks,
+    reached by braking at brake_decel_mps2, never brings the two within the clearance
+    (a step-by-step simulation of both motions)."""
+    person, velocity = np.array([2.0, 1.0]), np.array([0.0, -0.9])
+    v = yield_speed(1.9, [person], [velocity], FOOT, P)
+    assert v < 1.9
+    dt, x, speed, worst = 0.001, 0.0, 1.9, np.inf
+    for k in range(int(P.yield_horizon_s / dt)):
+        speed = max(v, speed - P.brake_decel_mps2 * dt)
+        x += speed * dt
+        worst = min(worst, float(np.hypot(*(person + velocity * (k + 1) * dt - [x, 0.0]))))
+    assert worst >= FOOT + P.yield_clearance_m - 1e-3

@@ -22,9 +22,11 @@ def people(*surface_points):
     return pack_rows([[x, y, 0.4] for x, y in surface_points], CANDIDATE_FIELDS)
 
 
-def evaluate(command, points_B, velocities_W, pose=(0.0, 0.0, 0.0)):
+def evaluate(command, points_B, velocities_W, pose=(0.0, 0.0, 0.0), twist=None):
     dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
     context = dut.CreateDefaultContext()
+    if twist is not None:
+        dut.GetInputPort("twist_estimate").FixValue(context, list(twist))
     dut.GetInputPort("velocity_command").FixValue(context, list(command))
     dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
     dut.GetInputPort("pose_estimate").FixValue(context, list(pose))
@@ -73,3 +75,17 @@ def test_someone_crossing_ahead_is_yielded_to():
     dut.GetInputPort("people").FixValue(context, people((1.4, 1.4)))
     dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(np.zeros((0, 4))))
     assert dut.GetOutputPort("safety_action").Eval(context)[0] != YIELDING
+
+
+def test_yielding_starts_from_the_odometry_speed():
+    """A crosser 2 m ahead: at 0.4 m/s now, the robot cannot be at the command's 1.9 m/s in
+    front of them in time, so it yields to a lower speed than if it were at 1.9 already."""
+    crosser, velocity = [(2.0, 1.0)], [(0.0, -0.9)]
+    fast = evaluate((1.9, 0.0), crosser, velocity)
+    slow = evaluate((1.9, 0.0), crosser, velocity, twist=(0.4, 0.0))
+    assert fast == evaluate((1.9, 0.0), crosser, velocity, twist=(1.9, 0.0))
+    expected = safe_command(1.9, 0.0, people_B=[[2.0, 1.0]], returns_B=np.zeros((0, 2)),
+                            footprint_radius_m=FOOT, params=SafetyParams(),
+                            velocities_B=[[0.0, -0.9]], current_speed_mps=0.4)
+    assert slow == pytest.approx(expected) and slow[2] == YIELDING
+    assert slow[0] != fast[0]

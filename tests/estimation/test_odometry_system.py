@@ -34,6 +34,7 @@ def test_ports_rate_and_no_feedthrough():
     dut = Odometry(OdometryParams(period_s=0.02))
     assert dut.GetInputPort("wheel_angles").size() == 2
     assert dut.GetOutputPort("pose_estimate").size() == 3
+    assert dut.GetOutputPort("twist_estimate").size() == 2
     attribute = dut.GetUniquePeriodicDiscreteUpdateAttribute()
     assert attribute.period_sec() == 0.02 and attribute.offset_sec() == 0.0
     assert not dut.HasAnyDirectFeedthrough()
@@ -69,6 +70,25 @@ def test_one_update_step_matches_eq_5_1():
     np.testing.assert_allclose(memory, [5.2, 6.5, 1.0])
     # Same as the pure step.
     np.testing.assert_allclose(pose, odometry_step([1.0, 2.0, 0.3], d_l, d_r, params))
+
+
+def test_the_twist_is_the_last_step_over_the_period():
+    """v = ds / T along the heading the step started from, omega = dh / T (euler: exact)."""
+    params = OdometryParams(integration="euler", period_s=0.02)
+    dut = Odometry(params)
+    context = dut.CreateDefaultContext()
+    context.SetDiscreteState(0, [1.0, 2.0, 0.3])
+    context.SetDiscreteState(1, [5.0, 6.0, 1.0])
+    dut.GetInputPort("wheel_angles").FixValue(context, [5.2, 6.5])
+    np.testing.assert_allclose(dut.GetOutputPort("twist_estimate").Eval(context), [0.0, 0.0])
+    state = dut.EvalUniquePeriodicDiscreteUpdate(context)
+    d_l, d_r = 0.2, 0.5
+    np.testing.assert_allclose(state.get_vector(2).get_value(),
+                               [(d_r + d_l) * 0.10 / 2 / 0.02, (d_r - d_l) * 0.10 / 0.40 / 0.02])
+    # Backwards reads negative.
+    dut.GetInputPort("wheel_angles").FixValue(context, [4.8, 5.8])
+    state = dut.EvalUniquePeriodicDiscreteUpdate(context)
+    assert state.get_vector(2).get_value()[0] == pytest.approx(-0.2 * 0.10 / 0.02)
 
 
 def test_non_finite_encoders_keep_the_pose():
