@@ -87,10 +87,6 @@ class FollowParams:
         target_speed_lag_s: how far the tracked speed lags a braking target [s] (~0.35 s on
             person_stops' stop); the cap takes the target's speed as ``a_t`` times this
             lower, the speed it may have braked to meanwhile.
-        range_distance_error: ``e_d`` from the straight-line range ``r`` even while the way
-            is free (False: the thesis's forward distance ``d = r cos phi``, eq. 3.21, which
-            reads a target abeam as at the reference and stops the robot while it turns; the
-            ``cos e_phi`` factor slows it already).
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         bearing_feedforward: add the line of sight's turn rate from the target's estimated
             motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle
@@ -123,7 +119,6 @@ class FollowParams:
     braking_margin_m: float = 0.1
     target_decel_mps2: float = 0.0
     target_speed_lag_s: float = 0.35
-    range_distance_error: bool = False
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
@@ -218,8 +213,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
             omega = math.copysign(params.search_omega_radps, memory.last_bearing_rad or 1.0)
         return 0.0, omega, FollowMemory(last_bearing_rad=memory.last_bearing_rad,
                                          search_turning=turning)
-    e_d = (range_m if params.range_distance_error else distance_m) \
-        - params.reference_distance_m
+    e_d = distance_m - params.reference_distance_m
     e_phi = bearing_rad - params.reference_bearing_rad
     if not free_way and math.isfinite(steering_rad):
         e_phi = steering_rad

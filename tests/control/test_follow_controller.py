@@ -441,15 +441,3 @@ def test_on_a_circle_the_bearing_feed_forward_removes_the_lag_to_the_side_of_the
     assert 0.1 < np.mean(lagging) < 0.2
     fed = circle_follow(FollowParams())
     assert abs(np.mean(fed)) < 0.2 * np.mean(lagging)
-
-
-def test_a_target_abeam_is_approached_on_its_range_with_range_distance_error():
-    """2.8 m away, 1.3 rad to the side: d = r cos(phi) = 0.75 m reads as too close (eq. 3.21),
-    so the robot only turns; on the range it also drives, slowed by cos(e_phi)."""
-    r, phi = 2.8, 1.3
-    v_forward, _, _ = step(d=r * math.cos(phi), phi=phi, range_m=r)
-    assert v_forward == 0.0
-    params = FollowParams(range_distance_error=True, braking_decel_mps2=0.0)
-    v_range, _, _ = step(d=r * math.cos(phi), phi=phi, range_m=r, params=params)
-    e = r - 1.0
-    np.testing.assert_allclose(v_range, KP_D * (e - E0_D) * math.cos(phi), rtol=0.05)
