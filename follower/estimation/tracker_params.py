@@ -77,7 +77,9 @@ class TrackerParams:
             noisy but late in a turn: 0.3 m/s. Without it a person who turns round on the
             spot is lost (the prediction runs on; tests/estimation/test_tracker_lidar.py).
         lidar_velocity_gate_mps: a candidate whose velocity differs from the track's by
-            more than this is someone else (a passer-by crossing its way) [m/s].
+            more than this is someone else (a passer-by crossing its way) [m/s]. 0.8 (16
+            crowd variants: 1.2 let a diagonal crosser 0.9 m/s off take a coasting track;
+            park, u_turn and doorway the same either way).
         lidar_occluder_half_width_m: how far from the line of sight a body still hides the
             target [m] (two body radii: bob's 0.25 m covers half of alice's 0.4 m width).
         lidar_continuity_m: a candidate that, moved back along its own velocity, lies this
@@ -110,7 +112,7 @@ class TrackerParams:
     lidar_occluder_half_width_m: float = 0.4
     lidar_static_min_speed_mps: float = 0.4
     lidar_standing_speed_mps: float = 0.25
-    lidar_velocity_gate_mps: float = 1.2
+    lidar_velocity_gate_mps: float = 0.8
     lidar_velocity_sigma_mps: float = 0.3
     lidar_continuity_m: float = 0.25
 
