@@ -199,15 +199,16 @@ def test_a_passer_by_walking_another_way_is_not_the_target():
     assert go(False) > 0.3
 
 
-def u_turn(t):
-    """Walks +x at 1 m/s from (1.5, 0), turns on the spot at t = 3 s (over 0.4 s, 0.7 m to
-    the side) and walks back at 1 m/s."""
+def u_turn(t, side_m=0.7):
+    """Walks +x at 1 m/s from (1.5, 0), turns on the spot at t = 3 s (over 0.4 s, ``side_m``
+    to the side) and walks back at 1 m/s."""
     if t < 3.0:
         return np.array([1.5 + t, 0.0])
+    r = 0.5 * side_m
     if t < 3.4:
         a = np.pi * (t - 3.0) / 0.4
-        return np.array([4.5 + 0.35 * np.sin(a), 0.35 - 0.35 * np.cos(a)])
-    return np.array([4.5 - (t - 3.4), 0.7])
+        return np.array([4.5 + r * np.sin(a), r - r * np.cos(a)])
+    return np.array([4.5 - (t - 3.4), side_m])
 
 
 def test_measuring_the_candidates_velocity_keeps_a_person_who_turns_back():
@@ -238,14 +239,8 @@ def test_measuring_the_candidates_velocity_keeps_a_person_who_turns_back():
 
 
 def turn_back(t):
-    """Walks +x at 1 m/s from (1.5, 0), turns round on the spot at t = 3 s (over 0.4 s, 0.3 m
-    to the side) and walks back towards the robot, nearly on its line of sight."""
-    if t < 3.0:
-        return np.array([1.5 + t, 0.0])
-    if t < 3.4:
-        a = np.pi * (t - 3.0) / 0.4
-        return np.array([4.5 + 0.15 * np.sin(a), 0.15 - 0.15 * np.cos(a)])
-    return np.array([4.5 - (t - 3.4), 0.3])
+    """A U-turn 0.3 m to the side: back towards the robot, nearly on its line of sight."""
+    return u_turn(t, side_m=0.3)
 
 
 def test_a_person_turning_back_on_the_line_of_sight_is_no_occluder_of_herself():
