@@ -125,6 +125,7 @@ ROBOT_RANGES = {
     "max_speed_mps": Range(0.01, 10.0),
     "max_omega_radps": Range(0.01, 20.0),
     "max_accel_mps2": Range(0.01, 20.0),
+    "max_decel_mps2": Range(0.01, 20.0),
     "max_angular_accel_radps2": Range(0.01, 100.0),
     "max_lateral_accel_mps2": Range(0.01, 20.0),
     "wheel_damping_Nms": Range(0.1, 5000.0),

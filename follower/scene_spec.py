@@ -46,6 +46,7 @@ class RobotSpec:
         max_speed_mps: top forward speed (thesis: 2.5 m/s).
         max_omega_radps: top angular speed.
         max_accel_mps2: forward acceleration limit (step commands make the wheels slip).
+        max_decel_mps2: braking limit, while the speed shrinks towards 0.
         max_angular_accel_radps2: angular acceleration limit.
         max_lateral_accel_mps2: limit on |v omega| (the tyres' grip; beyond it, it spins out).
         wheel_damping_Nms: PD actuator velocity gain of the wheel joints [N m s / rad].
@@ -57,6 +58,7 @@ class RobotSpec:
     max_speed_mps: float = 2.5
     max_omega_radps: float = 3.0
     max_accel_mps2: float = 1.5
+    max_decel_mps2: float = 1.5
     max_angular_accel_radps2: float = 6.0
     max_lateral_accel_mps2: float = 3.0
     wheel_damping_Nms: float = 50.0

@@ -7,10 +7,14 @@ Wheel speeds from body velocity (and back), for wheel radius ``r_k`` and half tr
     omega_R = (v + omega * r_r) / r_k        omega = r_k (omega_R - omega_L) / (2 r_r)
 
 Commands are saturated (|v| <= v_max, |omega| <= omega_max, and |v omega| <= a_lat: the
-centripetal acceleration the tyres can hold) and rate limited (|dv/dt| <= a_max,
-|domega/dt| <= alpha_max): step changes in command make real wheels slip.
+centripetal acceleration the tyres can hold) and rate limited (|dv/dt| <= a_max while the
+speed grows, <= b_max while it shrinks towards 0, |domega/dt| <= alpha_max): step changes in
+command make real wheels slip. A robot brakes harder than it speeds up (its motors brake
+with the wheels' grip, and a follower must stop when the person does); a command that
+reverses brakes to 0 at b_max and then speeds up at a_max, within the same step.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +29,8 @@ class DiffDriveParams:
         half_track_m: r_r, half the distance between the wheels.
         max_speed_mps: top forward (and backward) speed; thesis: 2.5 m/s.
         max_omega_radps: top angular speed.
-        max_accel_mps2: forward acceleration limit.
+        max_accel_mps2: forward acceleration limit (while |v| grows).
+        max_decel_mps2: braking limit (while |v| shrinks towards 0); None: ``max_accel_mps2``.
         max_angular_accel_radps2: angular acceleration limit.
         max_lateral_accel_mps2: limit on |v omega|, the centripetal acceleration (friction 1
             holds ~5.5 m/s^2 on this robot; beyond it the robot spins out).
@@ -37,6 +42,7 @@ class DiffDriveParams:
     max_speed_mps: float = 2.5
     max_omega_radps: float = 3.0
     max_accel_mps2: float = 1.5
+    max_decel_mps2: float | None = None
     max_angular_accel_radps2: float = 6.0
     max_lateral_accel_mps2: float = 3.0
     period_s: float = 0.01
@@ -48,6 +54,15 @@ class DiffDriveParams:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"DiffDriveParams.{name} must be > 0, got {value}")
+        if self.max_decel_mps2 is not None and not (
+                np.isfinite(self.max_decel_mps2) and self.max_decel_mps2 > 0):
+            raise ValueError(f"DiffDriveParams.max_decel_mps2 must be > 0, got "
+                             f"{self.max_decel_mps2}")
+
+    @property
+    def braking_mps2(self) -> float:
+        """The braking limit in use: ``max_decel_mps2``, or ``max_accel_mps2`` if None."""
+        return self.max_accel_mps2 if self.max_decel_mps2 is None else self.max_decel_mps2
 
 
 def wheel_speeds(v_mps: float, omega_radps: float, wheel_radius_m: float,
@@ -78,6 +93,29 @@ def limit_command(command, previous, params: DiffDriveParams) -> np.ndarray:
     if abs(target[0]) > 1e-9:
         omega_max = min(omega_max, params.max_lateral_accel_mps2 / abs(target[0]))
     target[1] = np.clip(target[1], -omega_max, omega_max)
-    step = np.array([params.max_accel_mps2, params.max_angular_accel_radps2]) * params.period_s
     previous = np.asarray(previous, dtype=float)
-    return previous + np.clip(target - previous, -step, step)
+    alpha_step = params.max_angular_accel_radps2 * params.period_s
+    omega = previous[1] + np.clip(target[1] - previous[1], -alpha_step, alpha_step)
+    v = rate_limit_speed(float(previous[0]), float(target[0]),
+                         params.max_accel_mps2 * params.period_s,
+                         params.braking_mps2 * params.period_s)
+    return np.array([v, omega])
+
+
+def rate_limit_speed(previous: float, target: float, accel_step: float,
+                     brake_step: float) -> float:
+    """The speed one step from ``previous`` towards ``target``: |v| grows by at most
+    ``accel_step`` and shrinks by at most ``brake_step``; going through 0 brakes first, and
+    speeds up with what is left of the step (the time fraction ``1 - |previous| / brake_step``).
+    """
+    if accel_step == brake_step:  # one limit: a plain slew
+        return previous + float(np.clip(target - previous, -accel_step, accel_step))
+    if previous == 0.0 or target * previous > 0.0:
+        if abs(target) > abs(previous):  # speeding up, same sign (or from rest)
+            return previous + float(np.clip(target - previous, -accel_step, accel_step))
+        return previous + float(np.clip(target - previous, -brake_step, brake_step))
+    # Reversing (or stopping: target 0): brake to 0, then speed up the other way.
+    if abs(previous) >= brake_step:
+        return previous - math.copysign(brake_step, previous)
+    rest = (1.0 - abs(previous) / brake_step) * accel_step
+    return float(np.clip(target, -rest, rest))

@@ -381,7 +381,8 @@ def diff_drive_params(scene: Scene, geometry: RobotGeometry) -> DiffDriveParams:
         wheel_radius_m=geometry.wheel_radius_m * calibration.wheel_radius_scale,
         half_track_m=geometry.half_track_m * calibration.half_track_scale,
         max_speed_mps=r.max_speed_mps, max_omega_radps=r.max_omega_radps,
-        max_accel_mps2=r.max_accel_mps2, max_angular_accel_radps2=r.max_angular_accel_radps2,
+        max_accel_mps2=r.max_accel_mps2, max_decel_mps2=r.max_decel_mps2,
+        max_angular_accel_radps2=r.max_angular_accel_radps2,
         max_lateral_accel_mps2=r.max_lateral_accel_mps2, period_s=scene.time_step_s)
 
 

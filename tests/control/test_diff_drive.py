@@ -118,3 +118,52 @@ def test_lateral_acceleration_limits_omega_at_speed():
     for _ in range(1000):
         u = limit_command([0.0, 3.0], u, p)
     np.testing.assert_allclose(u, [0.0, 3.0])
+
+
+def test_braking_limit_applies_while_the_speed_shrinks():
+    p = DiffDriveParams(max_accel_mps2=1.5, max_decel_mps2=3.0, period_s=0.01)
+    assert p.braking_mps2 == 3.0 and DiffDriveParams().braking_mps2 == 1.5
+    # Speeding up: a_max; slowing (either sign): b_max.
+    np.testing.assert_allclose(limit_command([2.0, 0.0], [1.0, 0.0], p)[0], 1.015)
+    np.testing.assert_allclose(limit_command([0.0, 0.0], [1.0, 0.0], p)[0], 0.97)
+    np.testing.assert_allclose(limit_command([0.0, 0.0], [-1.0, 0.0], p)[0], -0.97)
+    np.testing.assert_allclose(limit_command([-2.0, 0.0], [-1.0, 0.0], p)[0], -1.015)
+    # A stop from 1.2 m/s takes 1.2 / 3 = 0.4 s (40 steps) and travels v^2 / (2 b) = 0.24 m.
+    u, travelled = np.array([1.2, 0.0]), 0.0
+    for step in range(1, 100):
+        u = limit_command([0.0, 0.0], u, p)
+        travelled += u[0] * p.period_s
+        if u[0] == 0.0:
+            break
+    assert step == 40
+    np.testing.assert_allclose(travelled, 1.2**2 / 6.0, atol=0.01)
+
+
+def test_reversing_brakes_to_zero_then_speeds_up_in_the_same_step():
+    p = DiffDriveParams(max_accel_mps2=1.0, max_decel_mps2=4.0, period_s=0.01)
+    # 0.01 m/s at 4 m/s^2 takes a quarter of the step; the rest speeds up at 1 m/s^2.
+    np.testing.assert_allclose(limit_command([-1.0, 0.0], [0.01, 0.0], p)[0],
+                               -0.75 * 0.01, rtol=1e-12)
+    np.testing.assert_allclose(limit_command([1.0, 0.0], [-0.01, 0.0], p)[0],
+                               0.75 * 0.01, rtol=1e-12)
+    # A small reversal is reached within the step.
+    np.testing.assert_allclose(limit_command([-0.001, 0.0], [0.01, 0.0], p)[0], -0.001)
+
+
+def test_one_limit_for_both_is_the_plain_slew():
+    p = DiffDriveParams(max_accel_mps2=1.5, max_decel_mps2=1.5, period_s=0.01)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        previous, command = rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2)
+        step = np.array([1.5, p.max_angular_accel_radps2]) * 0.01
+        expected = previous + np.clip(np.clip(command, [-2.5, -3.0], [2.5, 3.0]) - previous,
+                                      -step, step)
+        if abs(command[0]) > 1e-9:
+            expected[1] = limit_command(command, previous, p)[1]  # lateral limit aside
+        np.testing.assert_array_equal(limit_command(command, previous, p)[0], expected[0])
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan])
+def test_bad_braking_limit_names_the_field(value):
+    with pytest.raises(ValueError, match="max_decel_mps2"):
+        DiffDriveParams(max_decel_mps2=value).validate()

@@ -192,6 +192,33 @@ def test_driving_straight_at_constant_wheel_speed_gives_v_equals_r_omega(tmp_pat
     np.testing.assert_allclose(X.rotation().matrix(), np.eye(3), atol=1e-3)  # pitch 0.3 mrad
 
 
+@pytest.mark.parametrize("decel", [1.5, 2.5])
+def test_braking_at_the_robots_limit_stops_in_v2_over_2b_without_slipping(tmp_path, decel):
+    """From 1.2 m/s a stop at b_max covers v^2 / (2 b) (plus the lag of the wheel PD loop),
+    and the tyres hold it: the chassis travels what the wheels roll, within 2 % (measured:
+    0.3 % at 1.5 m/s^2, 1.4 % at 2.5, 2.0 % at 3.0; the chassis pitches on its caster)."""
+    world, simulator, plant_context = build_world(Scene(robot=RobotSpec(max_decel_mps2=decel)),
+                                                  tmp_path)
+    plant, command = world.plant, world.robot.command
+    port = command.GetInputPort("velocity_command")
+    command_context = command.GetMyContextFromRoot(simulator.get_context())
+    chassis = plant.GetBodyByName("chassis", world.robot.instance)
+    joints = [plant.GetJointByName(n, world.robot.instance)
+              for n in ("left_wheel_joint", "right_wheel_joint")]
+    port.FixValue(command_context, [1.2, 0.0])
+    simulator.AdvanceTo(3.0)
+    x0 = plant.EvalBodyPoseInWorld(plant_context, chassis).translation().copy()
+    q0 = np.array([j.get_angle(plant_context) for j in joints])
+    port.FixValue(command_context, [0.0, 0.0])
+    simulator.AdvanceTo(5.0)
+    travelled = plant.EvalBodyPoseInWorld(plant_context, chassis).translation()[0] - x0[0]
+    rolled = world.geometry.wheel_radius_m * np.mean(
+        [j.get_angle(plant_context) for j in joints] - q0)
+    ideal = 1.2**2 / (2.0 * decel)
+    assert ideal - 0.01 < travelled < ideal + 0.03, (travelled, ideal)
+    np.testing.assert_allclose(travelled, rolled, rtol=0.02)  # no skid
+
+
 def test_leader_robot_is_built_and_drives_its_script(tmp_path):
     scene = Scene(
         robot=RobotSpec(start_xy_m=[0.0, 0.0], drive=[DriveSegment(duration_s=3.0)]),  # parked
