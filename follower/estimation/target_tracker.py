@@ -421,7 +421,8 @@ class TrackManager:
         y, d2 = self.gate_distance(s, near, R)
         if not self.in_gate(y, d2):
             return False
-        if p.lidar_velocity_sigma_mps > 0.0 and np.all(np.isfinite(near_velocity)):
+        if p.lidar_velocity_sigma_mps > 0.0 and self._velocity_fits(s, near, near_velocity,
+                                                                    time_s):
             R4 = np.diag([p.lidar_sigma_m**2] * 2 + [p.lidar_velocity_sigma_mps**2] * 2)
             s.mean, s.covariance = kalman.update(s.mean, s.covariance,
                                                  np.r_[near, near_velocity], R4, np.eye(4))
@@ -432,6 +433,27 @@ class TrackManager:
         s.last_lidar_s, s.last_lidar_xy = time_s, near.copy()
         s.source = UpdateSource.LIDAR
         return True
+
+    def _velocity_fits(self, s: TrackState, near, velocity, time_s: float) -> bool:
+        """Whether a candidate's velocity is measured too: it must be known and believable. A
+        velocity pairs the body with the nearest candidate of an earlier scan, and when the
+        body was missed there it is paired with something else (park variant 7: a table
+        corner 0.7 m away, 2.4 m/s). After a lidar update at most 0.5 s before, the
+        candidate moved back along its velocity must land within
+        ``lidar_velocity_check_m`` of that update's; after none (the marker was seen till
+        now), the velocity must pass the gate on the track's,
+        ``dv^T (P_vv + sigma_v^2 I)^-1 dv <= gate_mahalanobis_sq``. Else the position alone
+        is used."""
+        p = self.params
+        if not np.all(np.isfinite(velocity)):
+            return False
+        dt = time_s - s.last_lidar_s
+        if p.lidar_velocity_check_m > 0.0 and 0.0 < dt <= _CONTINUITY_S:
+            back = np.asarray(near) - np.asarray(velocity) * dt
+            return bool(np.linalg.norm(back - s.last_lidar_xy) <= p.lidar_velocity_check_m)
+        S = s.covariance[2:, 2:] + np.eye(2) * p.lidar_velocity_sigma_mps**2
+        return bool(kalman.mahalanobis_squared(np.asarray(velocity) - s.mean[2:], S)
+                    <= p.gate_mahalanobis_sq)
 
     def _continuous(self, s: TrackState, people_W, velocity, time_s: float) -> np.ndarray:
         """Mask of the candidates moved back along their velocity near the last update's."""

@@ -87,6 +87,12 @@ class TrackerParams:
             same body [m]: it is neither an occluder nor too fast for the velocity gate (a
             person turning back towards the robot comes nearer on the line of sight, and
             faster than the constant-velocity track can turn). 0: no continuity.
+        lidar_velocity_check_m: a candidate's velocity is measured only if, moved back along
+            it, the candidate lands this close to the last lidar update's (at most 0.5 s
+            before) [m]: a body missed in the earlier scan of the velocity's pair is paired
+            with something else (2.4 m/s off in a park run). 0.12 m allows 1.2 m/s between
+            the window's average and the last 0.1 s. 0: no check. With no lidar update
+            before, the velocity must pass the gate on the track's velocity instead.
     """
 
     period_s: float = 0.1
@@ -115,6 +121,7 @@ class TrackerParams:
     lidar_velocity_gate_mps: float = 0.8
     lidar_velocity_sigma_mps: float = 0.3
     lidar_continuity_m: float = 0.25
+    lidar_velocity_check_m: float = 0.12
 
     def validate(self) -> None:
         """Raises ValueError naming the first bad field.
@@ -130,7 +137,8 @@ class TrackerParams:
         ``max_lidar_only_s`` [0, 600], ``lidar_occluder_margin_m`` and
         ``lidar_occluder_half_width_m``, ``lidar_static_min_speed_mps``,
         ``lidar_standing_speed_mps``, ``lidar_velocity_gate_mps``,
-        ``lidar_velocity_sigma_mps`` and ``lidar_continuity_m`` [0, 10].
+        ``lidar_velocity_sigma_mps``, ``lidar_continuity_m`` and ``lidar_velocity_check_m``
+        [0, 10].
         """
         from follower.ranges import Range, check_ranges
 
@@ -158,6 +166,7 @@ class TrackerParams:
             "lidar_standing_speed_mps": Range(0.0, 10.0),
             "lidar_velocity_gate_mps": Range(0.0, 10.0),
             "lidar_continuity_m": Range(0.0, 10.0),
+            "lidar_velocity_check_m": Range(0.0, 10.0),
             "lidar_velocity_sigma_mps": Range(0.0, 10.0),
         })
         positive = (

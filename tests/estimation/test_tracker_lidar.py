@@ -270,3 +270,34 @@ def test_a_person_turning_back_on_the_line_of_sight_is_no_occluder_of_herself():
     assert all(s == UpdateSource.LIDAR for s in sources[-15:])
     worst_without, _, _ = go(0.0)
     assert worst_without > 1.0
+
+
+@pytest.mark.parametrize("lidar_before", [True, False])
+def test_a_velocity_from_a_bad_pairing_of_scans_is_not_measured(lidar_before):
+    """people_motion pairs a body missed in the earlier scan with whatever was nearest (park
+    variant 7: a table corner 0.7 m away, 2.4 m/s across her way). The position is used,
+    the velocity is not: it fits neither the last lidar update (moved back along it, the
+    candidate lands 0.24 m off) nor, with no lidar update before, the track's own velocity.
+    Measured, it turned the track 90 deg and lost her at the next corner."""
+    velocity = np.array([0.8, 0.0])
+    bogus = np.array([0.6, 2.4])
+    hidden_from = 2.0 if lidar_before else 3.0
+
+    def go(check):
+        params = TrackerParams(camera_offset_m=[0.12, 0.0],
+                               gate_mahalanobis_sq=13.8 if check else 1e9,
+                               lidar_velocity_check_m=0.12 if check else 0.0)
+        dut = TrackManager(params)
+        state, pose = dut.initial_state(), np.zeros(3)
+        for k in range(int(round(3.0 / DT)) + 1):
+            t = k * DT
+            at = np.array([1.5, 0.0]) + velocity * t
+            v = bogus if k == 30 else velocity
+            state, _ = dut.step(state, time_s=t, pose=pose,
+                                measurement=marker(t, at, pose, t < hidden_from),
+                                people_W=np.array([at]), people_velocity_W=np.array([v]))
+        assert state.source == UpdateSource.LIDAR
+        return state.mean[2:]
+
+    np.testing.assert_allclose(go(True), velocity, atol=0.1)
+    assert go(False)[1] > 0.25  # measured, the bogus velocity swings the track (0.3-0.4)
