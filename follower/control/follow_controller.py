@@ -38,7 +38,7 @@ the term, the cap alone makes the robot trail a 1.2 m/s walker by ~0.4 m.
 ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
 COASTING: follow the prediction, at most ``coast_catch_up_mps`` faster than the target's own
-speed (or at ``search_speed_mps``): a prediction drifts, and racing after it carries the
+speed ``|v_t|`` (or at ``search_speed_mps``): a prediction drifts, and racing after it carries the
 robot far off. LOST (SPEC §1.1 rule 2), in two phases: first go to where
 the target was last seen (the tracker's lost estimate), to within ``search_arrive_m``,
 round obstacles like any other goal, without feed-forward and at most ``search_speed_mps``;
@@ -179,7 +179,8 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
                 memory: FollowMemory, params: FollowParams,
                 target_forward_speed_mps: float = 0.0,
                 line_of_sight_rate_radps: float = 0.0,
-                range_m: float | None = None) -> tuple[float, float, FollowMemory]:
+                range_m: float | None = None,
+                target_speed_mps: float | None = None) -> tuple[float, float, FollowMemory]:
     """One step of the follow law. Returns (v [m/s], omega [rad/s], the new memory).
 
     ``status`` is a :class:`follower.conventions.TrackStatus` value; any other int (the
@@ -191,6 +192,8 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     ``range_m`` is the
     straight-line distance to the target (default: ``distance_m``), used instead of the
     forward distance while the planner steers round an obstacle and while searching.
+    ``target_speed_mps`` is the target's estimated speed ``|v_t|`` (default: the forward
+    speed), the pace of a coasting prediction.
 
     Anti-windup covers every limit downstream of the PID too: the distance integral grows by
     the share ``speed_factor * cos(e_phi)`` of its PID increment, and not at all while the
@@ -242,10 +245,12 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     if searching:
         v_cap = min(v_cap, params.search_speed_mps)
     if status == TrackStatus.COASTING:
-        # Unseen, the prediction drifts: keep pace with it, but do not race to catch it up.
-        ff = max(0.0, target_forward_speed_mps) if math.isfinite(target_forward_speed_mps) \
-            else 0.0
-        v_cap = min(v_cap, max(params.search_speed_mps, ff + params.coast_catch_up_mps))
+        # Unseen, the prediction drifts: keep pace with it (at its speed, whichever way it
+        # goes: it may walk across the robot's heading round a corner), but do not race to
+        # catch it up.
+        pace = target_forward_speed_mps if target_speed_mps is None else target_speed_mps
+        pace = max(0.0, pace) if math.isfinite(pace) else 0.0
+        v_cap = min(v_cap, max(params.search_speed_mps, pace + params.coast_catch_up_mps))
     if params.braking_decel_mps2 > 0:
         # Never faster than what can still stop short of (reference - margin), behind a
         # target that itself needs v_t^2 / (2 a_t) to stop.

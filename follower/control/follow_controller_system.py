@@ -106,6 +106,7 @@ class FollowController(LeafSystem):
             d, phi = target_distance_bearing(target_xy, pose)
         v, omega, memory = follow_step(
             target_forward_speed_mps=forward, range_m=range_m, distance_m=float(d),
+            target_speed_mps=float(np.hypot(target[2], target[3])),
             line_of_sight_rate_radps=line_of_sight_rate(target_xy, target[2:], pose),
             bearing_rad=float(phi),
             status=_status_value(self._track_status_input.Eval(context)[0]),

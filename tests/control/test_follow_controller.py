@@ -20,11 +20,12 @@ KP_B, E0_B = P.bearing_pid.kp, P.bearing_pid.dead_band
 
 
 def step(*, d=1.0, phi=0.0, status=TRACKING, steering=0.0, free_way=True, speed_factor=1.0,
-         memory=None, params=P, forward=0.0, range_m=None):
+         memory=None, params=P, forward=0.0, range_m=None, speed=None):
     return follow_step(distance_m=d, bearing_rad=phi, status=status, steering_rad=steering,
                        free_way=free_way, speed_factor=speed_factor,
                        memory=memory if memory is not None else FollowMemory(), params=params,
-                       target_forward_speed_mps=forward, range_m=range_m)
+                       target_forward_speed_mps=forward, range_m=range_m,
+                       target_speed_mps=speed)
 
 
 def test_default_parameters_are_the_thesis_references():
@@ -106,6 +107,10 @@ def test_coasting_follows_the_prediction_like_tracking_without_racing():
     np.testing.assert_allclose(v_coast, 0.8)
     v_slow, _, _ = step(d=2.0, phi=0.0, status=COASTING, forward=0.1)
     np.testing.assert_allclose(v_slow, P.search_speed_mps)
+    # Round a corner the prediction walks across the heading (forward 0.1 of its 0.9 m/s):
+    # the robot keeps the prediction's pace, not the crawl of its forward share.
+    v_corner, _, _ = step(d=2.0, phi=0.0, status=COASTING, forward=0.1, speed=0.9)
+    np.testing.assert_allclose(v_corner, 0.9)
 
 
 def test_blocked_way_steers_by_the_planner_and_uses_the_straight_line_range():
