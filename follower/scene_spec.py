@@ -46,7 +46,9 @@ class RobotSpec:
         max_speed_mps: top forward speed (thesis: 2.5 m/s).
         max_omega_radps: top angular speed.
         max_accel_mps2: forward acceleration limit (step commands make the wheels slip).
-        max_decel_mps2: braking limit, while the speed shrinks towards 0.
+        max_decel_mps2: braking limit, while the speed shrinks towards 0 (the default
+            robot's mast tips it forward when it brakes much harder: 6 deg of pitch at
+            2.0 m/s^2, 26 deg at 2.5; tests/world/test_world.py).
         max_angular_accel_radps2: angular acceleration limit.
         max_lateral_accel_mps2: limit on |v omega| (the tyres' grip; beyond it, it spins out).
         wheel_damping_Nms: PD actuator velocity gain of the wheel joints [N m s / rad].

@@ -9,9 +9,9 @@ Wheel speeds from body velocity (and back), for wheel radius ``r_k`` and half tr
 Commands are saturated (|v| <= v_max, |omega| <= omega_max, and |v omega| <= a_lat: the
 centripetal acceleration the tyres can hold) and rate limited (|dv/dt| <= a_max while the
 speed grows, <= b_max while it shrinks towards 0, |domega/dt| <= alpha_max): step changes in
-command make real wheels slip. A robot brakes harder than it speeds up (its motors brake
-with the wheels' grip, and a follower must stop when the person does); a command that
-reverses brakes to 0 at b_max and then speeds up at a_max, within the same step.
+command make real wheels slip. b_max is the robot's own (motors can brake harder than they
+accelerate; a tall robot tips forward first); a command that reverses brakes to 0 at b_max
+and then speeds up at a_max, within the same step.
 """
 
 import math

@@ -192,31 +192,52 @@ def test_driving_straight_at_constant_wheel_speed_gives_v_equals_r_omega(tmp_pat
     np.testing.assert_allclose(X.rotation().matrix(), np.eye(3), atol=1e-3)  # pitch 0.3 mrad
 
 
-@pytest.mark.parametrize("decel", [1.5, 2.5])
-def test_braking_at_the_robots_limit_stops_in_v2_over_2b_without_slipping(tmp_path, decel):
-    """From 1.2 m/s a stop at b_max covers v^2 / (2 b) (plus the lag of the wheel PD loop),
-    and the tyres hold it: the chassis travels what the wheels roll, within 2 % (measured:
-    0.3 % at 1.5 m/s^2, 1.4 % at 2.5, 2.0 % at 3.0; the chassis pitches on its caster)."""
-    world, simulator, plant_context = build_world(Scene(robot=RobotSpec(max_decel_mps2=decel)),
-                                                  tmp_path)
+def brake_from(speed_mps, decel_mps2, tmp_path):
+    """Drives straight at ``speed_mps``, then commands a stop braking at ``decel_mps2``.
+    Returns (distance travelled, distance the wheels rolled, largest |pitch| [rad])."""
+    from pydrake.math import RollPitchYaw
+
+    world, simulator, plant_context = build_world(
+        Scene(robot=RobotSpec(max_decel_mps2=decel_mps2)), tmp_path)
     plant, command = world.plant, world.robot.command
     port = command.GetInputPort("velocity_command")
     command_context = command.GetMyContextFromRoot(simulator.get_context())
     chassis = plant.GetBodyByName("chassis", world.robot.instance)
     joints = [plant.GetJointByName(n, world.robot.instance)
               for n in ("left_wheel_joint", "right_wheel_joint")]
-    port.FixValue(command_context, [1.2, 0.0])
+    port.FixValue(command_context, [speed_mps, 0.0])
     simulator.AdvanceTo(3.0)
     x0 = plant.EvalBodyPoseInWorld(plant_context, chassis).translation().copy()
     q0 = np.array([j.get_angle(plant_context) for j in joints])
     port.FixValue(command_context, [0.0, 0.0])
-    simulator.AdvanceTo(5.0)
-    travelled = plant.EvalBodyPoseInWorld(plant_context, chassis).translation()[0] - x0[0]
+    pitch = 0.0
+    for t in np.arange(3.005, 5.0, 0.005):
+        simulator.AdvanceTo(t)
+        X = plant.EvalBodyPoseInWorld(plant_context, chassis)
+        pitch = max(pitch, abs(RollPitchYaw(X.rotation()).pitch_angle()))
+    travelled = X.translation()[0] - x0[0]
     rolled = world.geometry.wheel_radius_m * np.mean(
         [j.get_angle(plant_context) for j in joints] - q0)
-    ideal = 1.2**2 / (2.0 * decel)
+    return travelled, rolled, pitch
+
+
+@pytest.mark.parametrize("speed", [1.2, 2.0])
+def test_braking_at_the_robots_limit_stops_in_v2_over_2b_level_and_without_skidding(
+        tmp_path, speed):
+    """At the default 1.5 m/s^2 a stop covers v^2 / (2 b) (plus the wheel PD loop's lag), the
+    tyres hold it (the chassis travels what the wheels roll) and the chassis stays level."""
+    travelled, rolled, pitch = brake_from(speed, 1.5, tmp_path)
+    ideal = speed**2 / 3.0
     assert ideal - 0.01 < travelled < ideal + 0.03, (travelled, ideal)
-    np.testing.assert_allclose(travelled, rolled, rtol=0.02)  # no skid
+    np.testing.assert_allclose(travelled, rolled, rtol=0.005)
+    assert pitch < math.radians(0.5)
+
+
+def test_braking_much_harder_tips_the_robot_forward(tmp_path):
+    """Why the braking limit is 1.5 m/s^2: at 2.5 the mast's weight pitches the chassis
+    forward (measured 26 deg from 1.2 m/s; 6 deg at 2.0 m/s^2)."""
+    _, _, pitch = brake_from(1.2, 2.5, tmp_path)
+    assert pitch > math.radians(10.0)
 
 
 def test_leader_robot_is_built_and_drives_its_script(tmp_path):
