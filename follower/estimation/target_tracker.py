@@ -1,5 +1,10 @@
 """Track management around the constant-velocity filter (SPEC §3.4, design rules 1-2).
 
+The filter is the thesis's constant-velocity Kalman filter, or (the default) the IMM of two
+of them, a walking and a manoeuvring one (:mod:`follower.estimation.imm`,
+``manoeuvre_acceleration_sigma_mps2`` > 0): every prediction and update below acts on both
+models, and ``mean`` / ``covariance`` (the outputs, the gates) are their combination.
+
 One track, one target, never switched (rule 1): a Mahalanobis gate rejects measurements
 inconsistent with the track (another marker, a reflection); while the marker is not seen the
 filter predicts only; the track is declared lost when its position uncertainty passes a bound
@@ -83,7 +88,7 @@ from follower.conventions import (
     TrackStatus,  # defined in conventions; importable from here too
     UpdateSource,
 )
-from follower.estimation import kalman
+from follower.estimation import imm, kalman
 from follower.estimation.target_geometry import (
     interpolate_pose,
     measurement_to_world,
@@ -117,6 +122,13 @@ class TrackState:
     last_lidar_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
     """The candidate (in W) of the last lidar update."""
     source: UpdateSource = UpdateSource.NONE  # what updated the track at this step
+    model_means: np.ndarray = field(default_factory=lambda: np.zeros((imm.MODELS, 4)))
+    model_covariances: np.ndarray = field(
+        default_factory=lambda: np.tile(np.eye(4), (imm.MODELS, 1, 1)))
+    mode_probabilities: np.ndarray = field(
+        default_factory=lambda: np.full(imm.MODELS, 1.0 / imm.MODELS))
+    """The IMM's models (walking, manoeuvring) and their probabilities; ``mean`` and
+    ``covariance`` are their combination (unused with one model)."""
 
     def bookkeeping(self) -> np.ndarray:
         """Timers and the stored pose as one vector (for a Drake discrete-state group).
@@ -133,11 +145,25 @@ class TrackState:
              *np.asarray(self.last_lidar_xy, dtype=float), float(self.source)]
         )
 
+    def models_vector(self) -> np.ndarray:
+        """The IMM's models as one vector: the means, the covariances, the probabilities."""
+        return np.r_[np.ravel(self.model_means), np.ravel(self.model_covariances),
+                     np.ravel(self.mode_probabilities)]
+
     @classmethod
-    def from_vectors(cls, mean, covariance_flat, status, distance_bearing, bookkeeping):
-        """Inverse of (mean, covariance.ravel(), [status], distance_bearing, bookkeeping())."""
+    def from_vectors(cls, mean, covariance_flat, status, distance_bearing, bookkeeping,
+                     models=None):
+        """Inverse of (mean, covariance.ravel(), [status], distance_bearing, bookkeeping(),
+        models_vector())."""
         b = np.asarray(bookkeeping, dtype=float)
-        return cls(
+        extra = {}
+        if models is not None:
+            m = np.asarray(models, dtype=float)
+            n = imm.MODELS
+            extra = dict(model_means=m[:4 * n].reshape(n, 4).copy(),
+                         model_covariances=m[4 * n:20 * n].reshape(n, 4, 4).copy(),
+                         mode_probabilities=m[20 * n:21 * n].copy())
+        return cls(**extra,
             mean=np.array(mean, dtype=float),
             covariance=np.array(covariance_flat, dtype=float).reshape(4, 4),
             status=TrackStatus(int(round(float(np.asarray(status).ravel()[0])))),
@@ -269,6 +295,9 @@ class TrackManager:
             covariance=np.array(state.covariance, dtype=float),
             distance_bearing=np.array(state.distance_bearing, dtype=float),
             pose=np.array(state.pose, dtype=float),
+            model_means=np.array(state.model_means, dtype=float),
+            model_covariances=np.array(state.model_covariances, dtype=float),
+            mode_probabilities=np.array(state.mode_probabilities, dtype=float),
         )
         time_s = float(time_s)
         pose_now = np.asarray(pose, dtype=float)
@@ -312,6 +341,7 @@ class TrackManager:
                 s.covariance = np.zeros((4, 4))
                 s.covariance[:2, :2] = R
                 s.covariance[2:, 2:] = np.eye(2) * p.initial_velocity_sigma_mps**2
+                self._reset_models(s)
                 s.filter_time_s = t_meas
                 s.last_seen_s = t_meas
                 s.last_marker_s = t_meas
@@ -335,7 +365,7 @@ class TrackManager:
                 self._predict_to(s, t_meas)
                 y, d2 = self.gate_distance(s, xy, R)
                 if self.in_gate(y, d2):
-                    s.mean, s.covariance = kalman.update(s.mean, s.covariance, xy, R)
+                    self._update(s, xy, R)
                     s.last_seen_s = t_meas
                     s.last_marker_s = t_meas
                     s.last_seen_state = s.mean.copy()
@@ -359,6 +389,7 @@ class TrackManager:
                 seen = s.last_seen_state
                 lead = min(p.lost_extrapolation_s, max(0.0, time_s - s.last_seen_s))
                 s.mean = np.array([seen[0] + seen[2] * lead, seen[1] + seen[3] * lead, 0.0, 0.0])
+                self._reset_models(s)
             else:
                 s.status = TrackStatus.COASTING
 
@@ -424,10 +455,9 @@ class TrackManager:
         if p.lidar_velocity_sigma_mps > 0.0 and self._velocity_fits(s, near, near_velocity,
                                                                     time_s):
             R4 = np.diag([p.lidar_sigma_m**2] * 2 + [p.lidar_velocity_sigma_mps**2] * 2)
-            s.mean, s.covariance = kalman.update(s.mean, s.covariance,
-                                                 np.r_[near, near_velocity], R4, np.eye(4))
+            self._update(s, np.r_[near, near_velocity], R4, np.eye(4))
         else:
-            s.mean, s.covariance = kalman.update(s.mean, s.covariance, near, R)
+            self._update(s, near, R)
         s.last_seen_s = time_s
         s.last_seen_state = s.mean.copy()
         s.last_lidar_s, s.last_lidar_xy = time_s, near.copy()
@@ -463,10 +493,37 @@ class TrackManager:
         back = people_W - np.nan_to_num(velocity, nan=np.inf) * dt
         return np.linalg.norm(back - s.last_lidar_xy, axis=1) <= self.params.lidar_continuity_m
 
+    # -- the filter: one constant-velocity model, or the IMM of two ------------------------
+    def _imm(self) -> bool:
+        return self.params.manoeuvre_acceleration_sigma_mps2 > 0.0
+
+    def _reset_models(self, s: TrackState) -> None:
+        """Both models start at the track's estimate, equally likely."""
+        s.model_means = np.tile(s.mean, (imm.MODELS, 1))
+        s.model_covariances = np.tile(s.covariance, (imm.MODELS, 1, 1))
+        s.mode_probabilities = np.full(imm.MODELS, 1.0 / imm.MODELS)
+
     def _predict_to(self, s: TrackState, time_s: float) -> None:
         dt = time_s - s.filter_time_s
         if dt > 0.0:
-            s.mean, s.covariance = kalman.predict(
-                s.mean, s.covariance, dt, self.params.acceleration_sigma_mps2
-            )
+            p = self.params
+            if self._imm():
+                s.model_means, s.model_covariances, s.mode_probabilities = imm.predict(
+                    s.model_means, s.model_covariances, s.mode_probabilities, dt,
+                    (p.acceleration_sigma_mps2, p.manoeuvre_acceleration_sigma_mps2),
+                    (p.walking_mode_s, p.manoeuvre_mode_s))
+                s.mean, s.covariance = imm.combine(s.model_means, s.model_covariances,
+                                                   s.mode_probabilities)
+            else:
+                s.mean, s.covariance = kalman.predict(s.mean, s.covariance, dt,
+                                                      p.acceleration_sigma_mps2)
             s.filter_time_s = time_s
+
+    def _update(self, s: TrackState, z, R, h=kalman.H) -> None:
+        if self._imm():
+            s.model_means, s.model_covariances, s.mode_probabilities = imm.update(
+                s.model_means, s.model_covariances, s.mode_probabilities, z, R, h)
+            s.mean, s.covariance = imm.combine(s.model_means, s.model_covariances,
+                                               s.mode_probabilities)
+        else:
+            s.mean, s.covariance = kalman.update(s.mean, s.covariance, z, R, h)

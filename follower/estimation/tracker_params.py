@@ -30,7 +30,17 @@ class TrackerParams:
         bearing_sigma_rad: bearing noise [rad] (1 sigma); becomes ``range * sigma`` across
             the line of sight.
         acceleration_sigma_mps2: target acceleration noise [m/s^2] (1 sigma, discrete
-            white-noise acceleration).
+            white-noise acceleration) of the walking model.
+        manoeuvre_acceleration_sigma_mps2: the same of the manoeuvring model of the IMM
+            (:mod:`follower.estimation.imm`) [m/s^2]; 0: one model, the plain
+            constant-velocity filter. With 3.0 the velocity follows a brisk stop within
+            ~0.1 s, where the walking model alone is ~0.3 s late (a robot following at
+            1 m then ends closer than 0.85 m behind her), while a track coasting through an
+            occlusion keeps the walking model's smooth velocity.
+        walking_mode_s: how long the walking model lasts on average [s] (the IMM's mode
+            chain).
+        manoeuvre_mode_s: how long a manoeuvre (a stop, a start, a turn) lasts on
+            average [s].
         initial_velocity_sigma_mps: velocity uncertainty [m/s] (1 sigma) of a newly
             (re-)initialised track.
         gate_mahalanobis_sq: gate on the squared Mahalanobis distance of the innovation
@@ -102,6 +112,9 @@ class TrackerParams:
     range_sigma_coeff_per_m: float = 0.011
     bearing_sigma_rad: float = 0.005
     acceleration_sigma_mps2: float = 0.7
+    manoeuvre_acceleration_sigma_mps2: float = 3.0
+    walking_mode_s: float = 5.0
+    manoeuvre_mode_s: float = 1.0
     initial_velocity_sigma_mps: float = 1.0
     gate_mahalanobis_sq: float = 13.8
     gate_min_radius_m: float = 0.5
@@ -128,7 +141,8 @@ class TrackerParams:
 
         Ranges: ``period_s`` [1e-3, 10], ``offset_s`` [0, 10], ``range_sigma_m``
         [1e-4, 10], ``range_sigma_coeff_per_m`` [0, 1], ``bearing_sigma_rad`` [1e-5, 1],
-        ``acceleration_sigma_mps2`` [0, 20], ``initial_velocity_sigma_mps`` [1e-3, 20],
+        ``acceleration_sigma_mps2`` and ``manoeuvre_acceleration_sigma_mps2`` [0, 20],
+        ``walking_mode_s`` and ``manoeuvre_mode_s`` [0.01, 3600], ``initial_velocity_sigma_mps`` [1e-3, 20],
         ``gate_mahalanobis_sq`` [0.01, 1e9] (1e9: no gate), ``gate_min_radius_m`` [0, 10],
         ``gate_max_track_sigma_m`` [1e-3, 10], ``lost_position_sigma_m`` [1e-3, 100],
         ``max_coast_time_s`` [0.01, 3600], ``lost_extrapolation_s`` [0, 60],
@@ -148,6 +162,9 @@ class TrackerParams:
             "range_sigma_coeff_per_m": Range(0.0, 1.0),
             "bearing_sigma_rad": Range(1e-5, 1.0),
             "acceleration_sigma_mps2": Range(0.0, 20.0),
+            "manoeuvre_acceleration_sigma_mps2": Range(0.0, 20.0),
+            "walking_mode_s": Range(0.01, 3600.0),
+            "manoeuvre_mode_s": Range(0.01, 3600.0),
             "initial_velocity_sigma_mps": Range(1e-3, 20.0),
             "gate_mahalanobis_sq": Range(0.01, 1e9),
             "gate_min_radius_m": Range(0.0, 10.0),
@@ -181,8 +198,11 @@ class TrackerParams:
             "reference_distance_m",
             "lidar_sigma_m",
             "lidar_ambiguity_radius_m",
+            "walking_mode_s",
+            "manoeuvre_mode_s",
         )
-        non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2", "gate_min_radius_m",
+        non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2",
+                        "manoeuvre_acceleration_sigma_mps2", "gate_min_radius_m",
                         "offset_s", "lost_extrapolation_s", "max_lidar_only_s")
         for name in positive + non_negative:
             value = getattr(self, name)

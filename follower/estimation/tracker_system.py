@@ -85,6 +85,7 @@ class TargetTracker(LeafSystem):
         self._status_index = self.DeclareDiscreteState(np.array([float(initial.status)]))
         self._distance_bearing_index = self.DeclareDiscreteState(initial.distance_bearing)
         self._bookkeeping_index = self.DeclareDiscreteState(initial.bookkeeping())
+        self._models_index = self.DeclareDiscreteState(initial.models_vector())
 
         self._target_estimate_output = self.DeclareStateOutputPort(
             "target_estimate", self._mean_index)
@@ -116,6 +117,7 @@ class TargetTracker(LeafSystem):
             context.get_discrete_state(self._status_index).value(),
             context.get_discrete_state(self._distance_bearing_index).value(),
             context.get_discrete_state(self._bookkeeping_index).value(),
+            context.get_discrete_state(self._models_index).value(),
         )
 
     def _people_motion(self, context) -> np.ndarray | None:
@@ -147,4 +149,7 @@ class TargetTracker(LeafSystem):
         )
         discrete_state.get_mutable_vector(self._bookkeeping_index).SetFromVector(
             new_state.bookkeeping()
+        )
+        discrete_state.get_mutable_vector(self._models_index).SetFromVector(
+            new_state.models_vector()
         )

@@ -132,7 +132,8 @@ def test_first_detection_initialises_at_the_measurement_with_polar_covariance():
 # -- cross-check with filterpy ----------------------------------------------------------
 
 def test_tracker_matches_filterpy_on_a_seeded_walk_with_dropouts():
-    params = TrackerParams(gate_mahalanobis_sq=1e9)  # gate open: compare the filter algebra
+    # Gate open, one model: compare the constant-velocity filter's algebra.
+    params = TrackerParams(gate_mahalanobis_sq=1e9, manoeuvre_acceleration_sigma_mps2=0.0)
     dut = TrackManager(params)
     rng = np.random.default_rng(11)
     dropouts = rng.random(200) < 0.25

@@ -214,11 +214,13 @@ def u_turn(t, side_m=0.7):
 def test_measuring_the_candidates_velocity_keeps_a_person_who_turns_back():
     """The marker faces away after the turn: only the lidar sees her. Position updates alone
     let the constant-velocity prediction run on past the turn and lose her; with the
-    velocity measured as well the track turns with her."""
+    velocity measured as well the track turns with her. (Shown on one model; the IMM's
+    manoeuvring model turns with her on positions alone, and with both it is tighter.)"""
     hidden_from = 3.0
 
-    def go(sigma):
-        params = TrackerParams(camera_offset_m=[0.12, 0.0], lidar_velocity_sigma_mps=sigma)
+    def go(sigma, manoeuvre_sigma=0.0):
+        params = TrackerParams(camera_offset_m=[0.12, 0.0], lidar_velocity_sigma_mps=sigma,
+                               manoeuvre_acceleration_sigma_mps2=manoeuvre_sigma)
         dut = TrackManager(params)
         state, pose, worst = dut.initial_state(), np.array([-1.0, 0.0, 0.0]), 0.0
         for k in range(int(round(6.0 / DT)) + 1):
@@ -236,6 +238,9 @@ def test_measuring_the_candidates_velocity_keeps_a_person_who_turns_back():
     assert state.mean[2] < -0.8  # walking back
     worst_position_only, _ = go(0.0)
     assert worst_position_only > 1.0
+    imm_position_only, _ = go(0.0, manoeuvre_sigma=3.0)
+    imm_both, _ = go(0.2, manoeuvre_sigma=3.0)
+    assert imm_both < imm_position_only < 0.5
 
 
 def turn_back(t):
@@ -248,9 +253,11 @@ def test_a_person_turning_back_on_the_line_of_sight_is_no_occluder_of_herself():
     sight than the lagging prediction: a lone candidate in front of it, the occluder rule's
     case. Continuity with the candidate of the last lidar update (moved back along its own
     velocity) says it is the same body, and the track turns with her; without it the track
-    runs on and is lost."""
-    def go(continuity_m):
-        params = TrackerParams(camera_offset_m=[0.12, 0.0], lidar_continuity_m=continuity_m)
+    runs on and is lost. (Shown on one model: the IMM turns fast enough to need no
+    continuity here.)"""
+    def go(continuity_m, manoeuvre_sigma=0.0):
+        params = TrackerParams(camera_offset_m=[0.12, 0.0], lidar_continuity_m=continuity_m,
+                               manoeuvre_acceleration_sigma_mps2=manoeuvre_sigma)
         dut = TrackManager(params)
         state, pose, worst, sources = dut.initial_state(), np.array([-1.0, 0.0, 0.0]), 0.0, []
         for k in range(int(round(5.0 / DT)) + 1):
@@ -270,6 +277,9 @@ def test_a_person_turning_back_on_the_line_of_sight_is_no_occluder_of_herself():
     assert all(s == UpdateSource.LIDAR for s in sources[-15:])
     worst_without, _, _ = go(0.0)
     assert worst_without > 1.0
+    for continuity_m in (0.25, 0.0):
+        worst_imm, state, _ = go(continuity_m, manoeuvre_sigma=3.0)
+        assert worst_imm < 0.5 and state.status == TrackStatus.TRACKING
 
 
 @pytest.mark.parametrize("lidar_before", [True, False])

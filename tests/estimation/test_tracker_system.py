@@ -97,7 +97,7 @@ def test_one_update_from_waiting_matches_the_closed_form():
 
 
 def test_a_held_measurement_is_used_once_then_the_track_coasts():
-    params = TrackerParams(camera_offset_m=[0.12, 0.0])
+    params = TrackerParams(camera_offset_m=[0.12, 0.0], manoeuvre_acceleration_sigma_mps2=0.0)
     dut, context = make(params, measurement=[1.0, 2.0, 0.0, 0.0])
     simulator = Simulator(dut, context)
     simulator.AdvanceTo(0.05)  # the update at t = 0 has run
