@@ -12,12 +12,15 @@ and the raw returns behind the robot:
    beside the base is passed, not driven into, and must not wedge the robot in a narrow
    gap), at distance ``d`` from the base to the body's surface::
 
-       v <= sqrt(2 a (d - d_min)) - a t_r          (0 when d <= d_min)
+       v <= sqrt(2 a (d - d_min + u^2 / (2 b_p))) - a t_r          (0 when d <= d_min)
 
-   with ``a = brake_decel_mps2``, ``d_min = min_person_distance_m`` and the reaction time
-   ``t_r = reaction_time_s`` (the command reaches the wheels a control period late), so the
-   robot can always stop ``d_min`` short of a person who stands still. The target is a
-   person like any other here.
+   with ``a = brake_decel_mps2``, ``d_min = min_person_distance_m``, the reaction time
+   ``t_r = reaction_time_s`` (the command reaches the wheels a control period late), ``u``
+   the person's speed away from the robot (0 if unknown or coming nearer) and
+   ``b_p = person_decel_mps2``, the hardest stop a walking person makes: the robot can
+   always stop ``d_min`` short of a person who stands, or who walks away and stops that
+   hard. (Without ``u``, a follower is held at ``d_min + v^2 / (2a)`` behind a walker: at
+   1.2 m/s, 1.2 m to the body.) The target is a person like any other here.
 2. **Giving way.** When someone closer than ``give_way_distance_m`` ahead walks *towards*
    the robot (the target turned round and walks back, a passer-by walks at the robot: the
    nearest person's velocity towards the base is at least ``give_way_approach_mps``), the
@@ -35,6 +38,10 @@ and the raw returns behind the robot:
    the fastest of ``yield_speed_steps`` speeds from the command down to 0 with no meeting
    (0 if none): the robot slows and lets them pass in front.
 
+4. **Nothing behind when backing.** A command to back up (the follow law backs off to the
+   reference when it ended too close) is cut to 0 unless the rear corridor is free of
+   returns for ``rear_clearance_m`` beyond the body, as for rule 2.
+
 The angular speed is never changed except that it is zeroed when the robot is stopped by
 rule 1 with someone inside its turning circle (the footprint radius plus
 ``turn_clearance_m``: turning in place would sweep the chassis corners into them).
@@ -45,7 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-NONE, BRAKING_CAP, GIVING_WAY, YIELDING = 0, 1, 2, 3
+NONE, BRAKING_CAP, GIVING_WAY, YIELDING, REAR_BLOCKED = 0, 1, 2, 3, 4
 """The ``safety_action`` codes: which rule acted."""
 
 
@@ -58,6 +65,9 @@ class SafetyParams:
         min_person_distance_m: the robot stops this far from anyone ahead (base to the
             body's surface) [m].
         brake_decel_mps2: deceleration the cap assumes [m/s^2] (the drive's limit is 1.5).
+        person_decel_mps2: the hardest stop rule 1 assumes of a person walking away
+            [m/s^2] (3: from 1.2 m/s in 0.4 s; people stop at 1-2); 0: everyone may stop
+            dead.
         reaction_time_s: latency between the scan and the wheels [s].
         corridor_margin_m: people within the footprint radius plus this of the straight
             path ahead count [m].
@@ -82,6 +92,7 @@ class SafetyParams:
     enabled: bool = True
     min_person_distance_m: float = 0.5
     brake_decel_mps2: float = 1.2
+    person_decel_mps2: float = 3.0
     reaction_time_s: float = 0.1
     corridor_margin_m: float = 0.15
     give_way_distance_m: float = 0.6
@@ -97,7 +108,8 @@ class SafetyParams:
     yield_speed_steps: int = 11
 
     def validate(self) -> None:
-        for name in ("min_person_distance_m", "brake_decel_mps2", "reaction_time_s",
+        for name in ("min_person_distance_m", "brake_decel_mps2", "person_decel_mps2",
+                     "reaction_time_s",
                      "corridor_margin_m", "give_way_distance_m", "give_way_gain",
                      "max_reverse_mps", "rear_clearance_m", "give_way_approach_mps",
                      "turn_clearance_m", "yield_horizon_s", "yield_clearance_m",
@@ -187,13 +199,17 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     return 0.0
 
 
-def speed_cap(distance_m: float, params: SafetyParams) -> float:
-    """The braking cap of rule 1 for a person ``distance_m`` ahead [m/s] (>= 0)."""
+def speed_cap(distance_m: float, params: SafetyParams, away_mps: float = 0.0) -> float:
+    """The braking cap of rule 1 for a person ``distance_m`` ahead [m/s] (>= 0), walking
+    away from the robot at ``away_mps`` (their stop takes ``away^2 / (2 b_p)``)."""
     room = distance_m - params.min_person_distance_m
     if room <= 0.0:
         return 0.0
     a = params.brake_decel_mps2
-    return max(0.0, math.sqrt(2.0 * a * room) - a * params.reaction_time_s)
+    their_stop = 0.0
+    if params.person_decel_mps2 > 0.0 and math.isfinite(away_mps) and away_mps > 0.0:
+        their_stop = away_mps**2 / (2.0 * params.person_decel_mps2)
+    return max(0.0, math.sqrt(2.0 * a * (room + their_stop)) - a * params.reaction_time_s)
 
 
 def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
@@ -201,7 +217,7 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                  velocities_B=None, current_speed_mps: float | None = None
                  ) -> tuple[float, float, int]:
     """The command after the safety layer, and which rule acted (:data:`NONE`,
-    :data:`BRAKING_CAP`, :data:`GIVING_WAY`, :data:`YIELDING`).
+    :data:`BRAKING_CAP`, :data:`GIVING_WAY`, :data:`YIELDING`, :data:`REAR_BLOCKED`).
 
     Args:
         v_mps, omega_radps: the follow law's command.
@@ -224,6 +240,13 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
     half_width = footprint_radius_m + params.corridor_margin_m
     ahead = in_corridor(people_B, half_width, footprint_radius_m=footprint_radius_m)
     rule = NONE
+
+    def rear_free() -> bool:
+        returns = np.asarray(returns_B, dtype=float).reshape(-1, 2)
+        behind = returns[in_corridor(returns, half_width, ahead=False)]
+        return len(behind) == 0 or \
+            float(np.min(-behind[:, 0])) > footprint_radius_m + params.rear_clearance_m
+
     if np.any(ahead):
         gaps = np.hypot(people_B[:, 0], people_B[:, 1])
         k = int(np.flatnonzero(ahead)[np.argmin(gaps[ahead])])
@@ -232,15 +255,11 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
             else math.inf
         if nearest < params.give_way_distance_m and params.max_reverse_mps > 0.0 \
                 and approach >= params.give_way_approach_mps:
-            returns_B = np.asarray(returns_B, dtype=float).reshape(-1, 2)
-            behind = returns_B[in_corridor(returns_B, half_width, ahead=False)]
-            rear_free = len(behind) == 0 or \
-                float(np.min(-behind[:, 0])) > footprint_radius_m + params.rear_clearance_m
-            if rear_free:
+            if rear_free():
                 back = min(params.max_reverse_mps,
                            params.give_way_gain * (params.give_way_distance_m - nearest))
                 return -back, omega_radps, GIVING_WAY
-        cap = speed_cap(nearest, params)
+        cap = speed_cap(nearest, params, away_mps=-approach if known else 0.0)
         if v_mps > cap:
             v_mps, rule = cap, BRAKING_CAP
             if nearest <= footprint_radius_m + params.turn_clearance_m:
@@ -250,4 +269,6 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                              current_speed_mps)
         if slower < v_mps:
             v_mps, rule = slower, YIELDING
+    if v_mps < 0.0 and not rear_free():
+        v_mps, rule = 0.0, REAR_BLOCKED
     return v_mps, omega_radps, rule

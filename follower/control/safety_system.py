@@ -40,7 +40,8 @@ class SafetyLayer(LeafSystem):
       Optional: unconnected, the command's speed.
     * ``velocity_command`` (output): ``[v_mps, omega_radps]`` after
       :func:`~follower.control.safety.safe_command` (direct feedthrough).
-    * ``safety_action``: ``[rule]``, 0 none, 1 braking cap, 2 giving way, 3 yielding.
+    * ``safety_action``: ``[rule]``, 0 none, 1 braking cap, 2 giving way, 3 yielding, 4 backing
+      refused (something behind).
 
     Args:
         params: :class:`~follower.control.safety.SafetyParams`.

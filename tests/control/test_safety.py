@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from follower.control.safety import (
+    REAR_BLOCKED,
     SafetyParams,
     in_corridor,
     meets,
@@ -46,6 +47,36 @@ def test_the_robot_stops_before_any_person_at_05_m_whatever_the_command(v_cmd, s
 def test_the_cap_closed_form():
     assert speed_cap(0.5, P) == 0.0 and speed_cap(0.3, P) == 0.0
     np.testing.assert_allclose(speed_cap(1.5, P), np.sqrt(2 * 1.2 * 1.0) - 1.2 * 0.1)
+    # Someone walking away at 1.2 m/s needs 1.2^2 / (2 * 3) = 0.24 m to stop.
+    np.testing.assert_allclose(speed_cap(1.5, P, away_mps=1.2),
+                               np.sqrt(2 * 1.2 * (1.0 + 0.24)) - 1.2 * 0.1)
+    assert speed_cap(1.5, P, away_mps=-1.0) == speed_cap(1.5, P)  # coming nearer: no room
+    assert speed_cap(0.5, P, away_mps=1.2) == 0.0  # never into d_min
+    assert speed_cap(1.5, SafetyParams(person_decel_mps2=0.0), away_mps=1.2) == speed_cap(1.5, P)
+
+
+@pytest.mark.parametrize("v_person", [0.8, 1.2, 1.5])
+def test_behind_a_walker_who_stops_at_the_assumed_limit_the_robot_keeps_d_min(v_person):
+    """A person 1.0 m ahead walks away at v, the robot follows at the cap (drive braking
+    1.5 m/s^2, commands at 10 Hz); she stops at person_decel_mps2: the robot still stops at
+    least d_min short of her."""
+    dt, b = 0.01, P.person_decel_mps2
+    x_p, v_p, x, v, cmd = 1.0, v_person, 0.0, v_person, v_person
+    closest = np.inf
+    for k in range(600):
+        stopping = k * dt >= 2.0
+        if k % 10 == 0:
+            gap = x_p - x
+            cmd, _, _ = safe_command(5.0, 0.0, people_B=[[gap, 0.0]], returns_B=[[gap, 0.0]],
+                                     footprint_radius_m=FOOT, params=P,
+                                     velocities_B=[[v_p, 0.0]])
+        v = max(cmd, v - 1.5 * dt) if cmd < v else min(cmd, v + 1.5 * dt)
+        x += v * dt
+        v_p = max(0.0, v_p - b * dt) if stopping else v_p
+        x_p += v_p * dt
+        closest = min(closest, x_p - x)
+    assert v == 0.0 and v_p == 0.0
+    assert closest >= P.min_person_distance_m - 0.01
 
 
 def test_people_beside_the_path_or_behind_do_not_brake():
@@ -63,6 +94,23 @@ def test_giving_way_backs_off_when_the_rear_is_free_and_stands_when_not():
     v, omega, rule = safe_command(0.5, 0.3, people_B=[[0.45, 0.0]], returns_B=wall_behind,
                                   footprint_radius_m=FOOT, params=P, velocities_B=[[-0.5, 0.0]])
     assert (v, omega, rule) == (0.0, 0.3, 1)  # outside the turning circle: it may turn
+
+
+@pytest.mark.parametrize("behind_x, blocked", [(-0.5, True), (-0.78, True), (-0.85, False),
+                                                (-2.0, False)])
+def test_backing_up_needs_a_free_rear(behind_x, blocked):
+    """Rule 4: a reverse command (the follow law backing off to the reference) goes through
+    only with no return within the body plus rear_clearance_m (0.31 + 0.5 m) behind."""
+    returns = [[1.5, 0.0], [behind_x, 0.1]]
+    v, omega, rule = safe_command(-0.15, 0.2, people_B=[], returns_B=returns,
+                                  footprint_radius_m=FOOT, params=P)
+    assert omega == 0.2
+    assert (v, rule) == ((0.0, REAR_BLOCKED) if blocked else (-0.15, 0))
+    # Beside the rear corridor does not block; forward commands never check it.
+    assert safe_command(-0.15, 0.0, people_B=[], returns_B=[[behind_x, 0.9]],
+                        footprint_radius_m=FOOT, params=P) == (-0.15, 0.0, 0)
+    assert safe_command(0.4, 0.0, people_B=[], returns_B=returns, footprint_radius_m=FOOT,
+                        params=P) == (0.4, 0.0, 0)
 
 
 def test_someone_standing_close_is_not_given_way_to_and_the_robot_may_turn_away():
