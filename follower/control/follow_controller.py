@@ -73,20 +73,17 @@ class FollowParams:
             the target's estimated speed (at least ``search_speed_mps``).
         search_arrive_m: a lost target's last position is approached to within this, then
             the robot turns on the spot.
-        braking_decel_mps2: the speed is capped at sqrt(2 a (e_d + margin)), the speed from
-            which the robot can still stop ``braking_margin_m`` inside the reference distance
-            when the target stops dead (0 disables the cap).
-        braking_margin_m: how far inside the reference distance a stop may end (0.1 m: a
-            person who stops within a second is stood behind at >= 0.85 m; with 0.2 m the
-            person_stops sweep's closest stop was 0.80 m).
+        braking_decel_mps2: the speed is capped at sqrt(2 a (e_d + margin) + ...), the speed
+            from which the robot can still stop ``braking_margin_m`` inside the reference
+            distance (0 disables the cap). 1.5: the drive's braking limit (the robot tips
+            forward when it brakes much harder).
+        braking_margin_m: how far inside the reference distance a stop may end (0.1 m).
         target_decel_mps2: how hard the braking cap assumes the target can stop [m/s^2]
-            (0, the default: it may stop dead, and the cap ignores its speed). 1.5 (a brisk
-            human stop) follows closer (park sweep, 12 variants: median mean distance 1.46
-            against 1.56 m) but ends closer after a stop (median minimum 0.56 against
-            0.71 m), so it is off.
-        target_speed_lag_s: how far the tracked speed lags a braking target [s] (~0.35 s on
-            person_stops' stop); the cap takes the target's speed as ``a_t`` times this
-            lower, the speed it may have braked to meanwhile.
+            (0: it may stop dead, and the cap ignores its speed: the robot then trails a
+            0.8 m/s walker at 1.17 m). 1.2: a person who stops within a second or so.
+        target_speed_lag_s: how far the tracked speed lags a braking target [s]; the cap
+            takes the target's speed as ``a_t`` times this lower, the speed it may have
+            braked to meanwhile.
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         bearing_feedforward: add the line of sight's turn rate from the target's estimated
             motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle
@@ -115,10 +112,10 @@ class FollowParams:
     search_speed_mps: float = 0.5
     coast_catch_up_mps: float = 0.0
     search_arrive_m: float = 0.5
-    braking_decel_mps2: float = 1.2
+    braking_decel_mps2: float = 1.5
     braking_margin_m: float = 0.1
-    target_decel_mps2: float = 0.0
-    target_speed_lag_s: float = 0.35
+    target_decel_mps2: float = 1.2
+    target_speed_lag_s: float = 0.3
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True

@@ -332,7 +332,7 @@ def test_being_held_back_by_the_planner_does_not_wind_up_the_distance_integral()
 def test_standing_too_close_does_not_wind_up_the_distance_integral():
     # The plain braking curve with a 0.2 m margin (it sets the distance the robot settles at
     # behind a 0.8 m/s walker: the reference).
-    params = FollowParams(target_decel_mps2=0.0, braking_margin_m=0.2)
+    params = FollowParams(target_decel_mps2=0.0, braking_margin_m=0.2, braking_decel_mps2=1.2)
 
     def lag_after_walking_off(stand_s):
         memory, target, robot = follow_a_point_target(
@@ -370,21 +370,22 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
 def test_the_braking_cap_leaves_room_for_the_target_s_own_stop():
     """v <= sqrt(2 a (e_d + margin) + (a / a_t) v_t^2): a 2 m/s walker at 1.1 m, v_t the
     tracked speed less a_t * target_speed_lag_s."""
-    lagging = FollowParams(target_decel_mps2=1.5)
+    lagging = FollowParams(target_decel_mps2=1.5, braking_decel_mps2=1.2)
     a, a_t, lag = lagging.braking_decel_mps2, lagging.target_decel_mps2, \
         lagging.target_speed_lag_s
     assert lag > 0.0
     v, _, _ = step(d=1.1, phi=0.0, forward=2.0, params=lagging)
     np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
                                             + a / a_t * (2.0 - a_t * lag)**2))
-    params = FollowParams(target_decel_mps2=1.5, target_speed_lag_s=0.0)
+    params = FollowParams(target_decel_mps2=1.5, target_speed_lag_s=0.0, braking_decel_mps2=1.2)
     v, _, _ = step(d=1.1, phi=0.0, forward=2.0, params=params)
     np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
                                             + a / a_t * 2.0**2))
     # At the reference the robot may keep the pace of a walker (no cap-induced lag) ...
     v, _, _ = step(d=1.0, phi=0.0, forward=1.0, params=params)
     assert v >= 1.0 - 1e-9
-    assert step(d=1.0, phi=0.0, forward=1.0)[0] < 0.6  # (the default, a_t = 0, lags)
+    stop_dead = FollowParams(target_decel_mps2=0.0, braking_decel_mps2=1.2)
+    assert step(d=1.0, phi=0.0, forward=1.0, params=stop_dead)[0] < 0.6  # (a_t = 0 lags)
     # ... but not of a target that stopped: then the cap is the plain braking curve.
     v, _, _ = step(d=0.9, phi=0.0, forward=0.0, params=params)
     np.testing.assert_allclose(v, 0.0, atol=1e-12)
