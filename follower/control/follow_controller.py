@@ -24,16 +24,17 @@ the side of the turn (SPEC §5.3's mean bearing). While the way is free and the 
 tracked (or coasting), ``omega = omega_ff + PID_phi(e_phi)``, clipped to the PID's limit.
 
 The speed is also capped by a braking curve: the camera, detector and tracker see a stop
-late, and a robot that cannot stop in time ends up too close. A target walking at ``v_t``
-cannot stop dead either: braking at ``a_t`` it still covers ``v_t^2 / (2 a_t)``. So the robot
-may be as fast as it can be and still stop ``margin`` inside the reference behind a target
-that brakes at ``a_t``::
+late, and a robot that cannot stop in time ends up too close. When the target, walking at
+``v_t``, brakes at ``a_t`` it covers ``v_t^2 / (2 a_t)``; the robot sees it ``tau`` later
+(tracker lag and control period) and brakes at ``a``, covering ``v tau + v^2 / (2 a)``. It
+stops ``margin`` inside the reference if ``v tau + v^2 / (2 a) <= e_d + margin + v_t^2 /
+(2 a_t) = R``, so::
 
-    v <= sqrt(2 a_brake (e_d + margin) + (a_brake / a_t) v_t^2),  v_t = max(0, v_track - a_t lag)
+    v <= sqrt((a tau)^2 + 2 a R) - a tau          (0 when R <= 0)
 
-(``a_t = target_decel_mps2``; 0 drops the second term: the target may stop dead; ``v_t`` is
-the tracked speed less what the target may have shed in the tracker's lag). Without
-the term, the cap alone makes the robot trail a 1.2 m/s walker by ~0.4 m.
+(``a = braking_decel_mps2``, ``tau = reaction_time_s``, ``a_t = target_decel_mps2``; 0 drops
+the target's term: it may stop dead; ``v_t`` the tracked forward speed.) Behind a steady
+walker this sets the distance kept: ``1 + v^2 / (2 a) + v tau - v^2 / (2 a_t) - margin``.
 
 ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
@@ -73,17 +74,14 @@ class FollowParams:
             the target's estimated speed (at least ``search_speed_mps``).
         search_arrive_m: a lost target's last position is approached to within this, then
             the robot turns on the spot.
-        braking_decel_mps2: the speed is capped at sqrt(2 a (e_d + margin) + ...), the speed
-            from which the robot can still stop ``braking_margin_m`` inside the reference
-            distance (0 disables the cap). 1.5: the drive's braking limit (the robot tips
-            forward when it brakes much harder).
-        braking_margin_m: how far inside the reference distance a stop may end (0.1 m).
-        target_decel_mps2: how hard the braking cap assumes the target can stop [m/s^2]
-            (0: it may stop dead, and the cap ignores its speed: the robot then trails a
-            0.8 m/s walker at 1.17 m). 1.2: a person who stops within a second or so.
-        target_speed_lag_s: how far the tracked speed lags a braking target [s]; the cap
-            takes the target's speed as ``a_t`` times this lower, the speed it may have
-            braked to meanwhile.
+        braking_decel_mps2: ``a`` of the braking cap [m/s^2] (0 disables the cap). 1.5: the
+            drive's braking limit (the robot tips forward when it brakes much harder).
+        braking_margin_m: how far inside the reference distance a stop may end [m].
+        target_decel_mps2: ``a_t``, how hard the braking cap assumes the target stops
+            [m/s^2] (0: it may stop dead, and the robot then trails a 0.8 m/s walker at
+            1.2 m). 1.2: a person who stops within a second.
+        reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
+            (the tracker's velocity lags a stop by ~0.2 s, the command a control period).
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         bearing_feedforward: add the line of sight's turn rate from the target's estimated
             motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle
@@ -115,7 +113,7 @@ class FollowParams:
     braking_decel_mps2: float = 1.5
     braking_margin_m: float = 0.1
     target_decel_mps2: float = 1.2
-    target_speed_lag_s: float = 0.3
+    reaction_time_s: float = 0.3
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
@@ -139,7 +137,7 @@ class FollowParams:
             "coast_catch_up_mps": Range(0.0, 10.0), "search_omega_radps": Range(0.0, 20.0),
             "braking_decel_mps2": Range(0.0, 20.0), "target_decel_mps2": Range(0.0, 20.0),
             "search_arrive_m": Range(0.0, 10.0), "braking_margin_m": Range(0.0, 10.0),
-            "lead_time_s": Range(0.0, 5.0), "target_speed_lag_s": Range(0.0, 5.0),
+            "lead_time_s": Range(0.0, 5.0), "reaction_time_s": Range(0.0, 5.0),
             "period_s": Range(1e-3, 10.0),
             "offset_s": Range(0.0, 10.0),
         })
@@ -152,7 +150,7 @@ class FollowParams:
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
                      "search_arrive_m", "coast_catch_up_mps", "target_decel_mps2",
-                     "target_speed_lag_s"):
+                     "reaction_time_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -249,18 +247,15 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         pace = max(0.0, pace) if math.isfinite(pace) else 0.0
         v_cap = min(v_cap, max(params.search_speed_mps, pace + params.coast_catch_up_mps))
     if params.braking_decel_mps2 > 0:
-        # Never faster than what can still stop short of (reference - margin), behind a
-        # target that itself needs v_t^2 / (2 a_t) to stop.
-        a = params.braking_decel_mps2
-        room = max(0.0, e_d + params.braking_margin_m)
-        target_stop = 0.0
+        # Never faster than what can still stop short of (reference - margin), seeing the
+        # stop tau late, behind a target that itself needs v_t^2 / (2 a_t) to stop.
+        a, tau = params.braking_decel_mps2, params.reaction_time_s
+        room = e_d + params.braking_margin_m
         if params.target_decel_mps2 > 0 and math.isfinite(target_forward_speed_mps) \
                 and not searching:
-            # The tracked speed lags a braking target: it may be slower by a_t * lag.
-            v_t = max(0.0, target_forward_speed_mps
-                      - params.target_decel_mps2 * params.target_speed_lag_s)
-            target_stop = v_t ** 2 / params.target_decel_mps2
-        v_cap = min(v_cap, math.sqrt(2.0 * a * room + a * target_stop))
+            room += max(0.0, target_forward_speed_mps) ** 2 / (2.0 * params.target_decel_mps2)
+        cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau if room > 0.0 else 0.0
+        v_cap = min(v_cap, cap)
     v = min(v_cap, max(-params.max_reverse_mps, wanted))
     # Anti-windup over everything after the PID: the integral grows by the scale's share of
     # its increment, and not at all while a cap clips the command in the direction the error

@@ -144,23 +144,26 @@ def test_speed_factor_scales_v_within_0_1(factor, scale):
     assert omega == omega_full  # turning is not slowed
 
 
+NO_CAP = FollowParams(braking_decel_mps2=0.0)
+
+
 def test_feed_forward_adds_the_targets_forward_speed():
-    v, _, _ = step(d=1.0, forward=0.45)  # under the braking cap at the reference
+    v, _, _ = step(d=1.0, forward=0.45, params=NO_CAP)
     np.testing.assert_allclose(v, 0.45)
-    v, _, _ = step(d=1.5, forward=0.6)
+    v, _, _ = step(d=1.5, forward=0.6, params=NO_CAP)
     np.testing.assert_allclose(v, KP_D * (0.5 - E0_D) + 0.6)
     # A target coming towards the robot counts as still (no feed-forward backwards).
     assert step(d=1.0, forward=-0.8)[0] == 0.0
     # Switched off: no feed-forward.
-    assert step(d=1.0, forward=0.45, params=FollowParams(velocity_feedforward=False))[0] == 0.0
+    assert step(d=1.0, forward=0.45, params=FollowParams(velocity_feedforward=False,
+                                                         braking_decel_mps2=0.0))[0] == 0.0
     # Never beyond the top speed.
     assert step(d=5.0, forward=2.0)[0] == P.distance_pid.output_limit
 
 
 def test_feed_forward_is_scaled_by_the_speed_factor_and_heading_term():
-    v, _, _ = step(d=1.0, phi=0.5, forward=0.6, speed_factor=0.5)
+    v, _, _ = step(d=1.0, phi=0.5, forward=0.6, speed_factor=0.5, params=NO_CAP)
     np.testing.assert_allclose(v, 0.6 * 0.5 * math.cos(0.5))
-    assert v < math.sqrt(2 * P.braking_decel_mps2 * P.braking_margin_m)  # (under the cap)
 
 
 def test_waiting_stands_still_whatever_it_is_told():
@@ -332,7 +335,8 @@ def test_being_held_back_by_the_planner_does_not_wind_up_the_distance_integral()
 def test_standing_too_close_does_not_wind_up_the_distance_integral():
     # The plain braking curve with a 0.2 m margin (it sets the distance the robot settles at
     # behind a 0.8 m/s walker: the reference).
-    params = FollowParams(target_decel_mps2=0.0, braking_margin_m=0.2, braking_decel_mps2=1.2)
+    params = FollowParams(target_decel_mps2=0.0, braking_margin_m=0.2, braking_decel_mps2=1.2,
+                          reaction_time_s=0.0)
 
     def lag_after_walking_off(stand_s):
         memory, target, robot = follow_a_point_target(
@@ -349,6 +353,12 @@ def test_standing_too_close_does_not_wind_up_the_distance_integral():
     np.testing.assert_allclose(lag_after_walking_off(60.0), fresh, atol=0.05)
 
 
+def braking_cap(room, params=P):
+    """sqrt((a tau)^2 + 2 a room) - a tau, the closed form of the cap."""
+    a, tau = params.braking_decel_mps2, params.reaction_time_s
+    return math.sqrt((a * tau) ** 2 + 2 * a * room) - a * tau
+
+
 def test_the_braking_cap_does_not_wind_up_the_distance_integral():
     # A target walking faster than the braking curve allows at the reference: the cap binds
     # for a long time with a positive error; the integral must not grow meanwhile.
@@ -356,8 +366,7 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
     stop_dead = FollowParams(target_decel_mps2=0.0)  # the cap ignores the target's speed
     for _ in range(600):  # 60 s
         v, _, memory = step(d=1.1, phi=0.0, forward=1.2, memory=memory, params=stop_dead)
-    cap = math.sqrt(2 * P.braking_decel_mps2 * (0.1 + P.braking_margin_m))
-    np.testing.assert_allclose(v, cap)
+    np.testing.assert_allclose(v, braking_cap(0.1 + P.braking_margin_m))
     assert memory.distance_integral == 0.0
     # Without the cap the same walk integrates.
     free = FollowParams(braking_decel_mps2=0.0)
@@ -367,28 +376,27 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
     assert memory.distance_integral > 0.0
 
 
-def test_the_braking_cap_leaves_room_for_the_target_s_own_stop():
-    """v <= sqrt(2 a (e_d + margin) + (a / a_t) v_t^2): a 2 m/s walker at 1.1 m, v_t the
-    tracked speed less a_t * target_speed_lag_s."""
-    lagging = FollowParams(target_decel_mps2=1.5, braking_decel_mps2=1.2)
-    a, a_t, lag = lagging.braking_decel_mps2, lagging.target_decel_mps2, \
-        lagging.target_speed_lag_s
-    assert lag > 0.0
-    v, _, _ = step(d=1.1, phi=0.0, forward=2.0, params=lagging)
-    np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
-                                            + a / a_t * (2.0 - a_t * lag)**2))
-    params = FollowParams(target_decel_mps2=1.5, target_speed_lag_s=0.0, braking_decel_mps2=1.2)
-    v, _, _ = step(d=1.1, phi=0.0, forward=2.0, params=params)
-    np.testing.assert_allclose(v, math.sqrt(2 * a * (0.1 + P.braking_margin_m)
-                                            + a / a_t * 2.0**2))
-    # At the reference the robot may keep the pace of a walker (no cap-induced lag) ...
-    v, _, _ = step(d=1.0, phi=0.0, forward=1.0, params=params)
-    assert v >= 1.0 - 1e-9
-    stop_dead = FollowParams(target_decel_mps2=0.0, braking_decel_mps2=1.2)
-    assert step(d=1.0, phi=0.0, forward=1.0, params=stop_dead)[0] < 0.6  # (a_t = 0 lags)
-    # ... but not of a target that stopped: then the cap is the plain braking curve.
-    v, _, _ = step(d=0.9, phi=0.0, forward=0.0, params=params)
-    np.testing.assert_allclose(v, 0.0, atol=1e-12)
+def test_the_braking_cap_stops_the_robot_margin_inside_the_reference():
+    """v <= sqrt((a tau)^2 + 2 a R) - a tau with R = e_d + margin + v_t^2 / (2 a_t): at that
+    speed, seeing the stop tau late and braking at a, the robot covers exactly R more than
+    the target braking at a_t. Checked by stepping both through the stop."""
+    for d, v_t in [(1.1, 2.0), (1.05, 1.2), (1.2, 0.8)]:
+        room = d - 1.0 + P.braking_margin_m + v_t**2 / (2 * P.target_decel_mps2)
+        v, _, _ = step(d=d, phi=0.0, forward=v_t)
+        np.testing.assert_allclose(v, min(braking_cap(room), v_t + KP_D * (d - 1.0 - E0_D)))
+        u = braking_cap(room)  # the cap's speed, the fastest the robot may go
+        dt, x_r, x_t, vr, vt = 1e-4, 0.0, d, u, v_t
+        for k in range(int(5.0 / dt)):
+            vt = max(0.0, vt - P.target_decel_mps2 * dt)
+            if k * dt >= P.reaction_time_s:
+                vr = max(0.0, vr - P.braking_decel_mps2 * dt)
+            x_t, x_r = x_t + vt * dt, x_r + vr * dt
+        np.testing.assert_allclose(x_t - x_r, 1.0 - P.braking_margin_m, atol=2e-3)
+    # A target that stopped: the plain braking curve, nothing once inside the margin.
+    assert step(d=0.9, phi=0.0, forward=0.0)[0] == pytest.approx(0.0, abs=1e-12)
+    stop_dead = FollowParams(target_decel_mps2=0.0)
+    np.testing.assert_allclose(step(d=1.3, phi=0.0, forward=1.0, params=stop_dead)[0],
+                               braking_cap(0.3 + P.braking_margin_m))
 
 
 def test_bearing_feed_forward_adds_the_line_of_sight_rate_only_while_the_way_is_free():

@@ -133,13 +133,15 @@ def test_feed_forward_is_the_targets_velocity_along_the_heading():
     # robot's heading: forward speed 0.4 m/s.
     h = 0.3
     velocity = 0.8 * np.array([math.cos(h + math.pi / 3), math.sin(h + math.pi / 3)])
-    dut, context = make(distance_bearing=(1.0, 0.0), target=(math.cos(h), math.sin(h), *velocity),
-                        pose=(0.0, 0.0, h))
+    no_cap = FollowParams(braking_decel_mps2=0.0)  # the braking cap is tested apart
+    dut, context = make(no_cap, distance_bearing=(1.0, 0.0),
+                        target=(math.cos(h), math.sin(h), *velocity), pose=(0.0, 0.0, h))
     command, _ = update(dut, context)
     # The bearing feed-forward: the line of sight (1 m long) turns at the velocity's
     # component across it over the range, 0.8 sin(60 deg) / 1 m.
     np.testing.assert_allclose(command, [0.4, 0.8 * math.sin(math.pi / 3)], atol=1e-12)
-    dut, context = make(FollowParams(bearing_feedforward=False), distance_bearing=(1.0, 0.0),
+    dut, context = make(FollowParams(bearing_feedforward=False, braking_decel_mps2=0.0),
+                        distance_bearing=(1.0, 0.0),
                         target=(math.cos(h), math.sin(h), *velocity), pose=(0.0, 0.0, h))
     command, _ = update(dut, context)
     np.testing.assert_allclose(command, [0.4, 0.0], atol=1e-12)
