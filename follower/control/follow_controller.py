@@ -24,17 +24,20 @@ the side of the turn (SPEC §5.3's mean bearing). While the way is free and the 
 tracked (or coasting), ``omega = omega_ff + PID_phi(e_phi)``, clipped to the PID's limit.
 
 The speed is also capped by a braking curve: the camera, detector and tracker see a stop
-late, and a robot that cannot stop in time ends up too close. When the target, walking at
-``v_t``, brakes at ``a_t`` it covers ``v_t^2 / (2 a_t)``; the robot sees it ``tau`` later
+late, and a robot that cannot stop in time ends up too close. A person stops within a step
+or two whatever her pace (~1 s), so braking from ``v_t`` in ``T`` she covers ``v_t T / 2``
+(a 0.8 m/s stroller 0.36 m, a 1.3 m/s brisk walker 0.65 m); the robot sees it ``tau`` later
 (tracker lag and control period) and brakes at ``a``, covering ``v tau + v^2 / (2 a)``. It
-stops ``margin`` inside the reference if ``v tau + v^2 / (2 a) <= e_d + margin + v_t^2 /
-(2 a_t) = R``, so::
+stops ``margin`` inside the reference if ``v tau + v^2 / (2 a) <= e_d + margin + v_t T / 2
+= R``, so::
 
     v <= sqrt((a tau)^2 + 2 a R) - a tau          (0 when R <= 0)
 
-(``a = braking_decel_mps2``, ``tau = reaction_time_s``, ``a_t = target_decel_mps2``; 0 drops
+(``a = braking_decel_mps2``, ``tau = reaction_time_s``, ``T = target_stop_time_s``; 0 drops
 the target's term: it may stop dead; ``v_t`` the tracked forward speed.) Behind a steady
-walker this sets the distance kept: ``1 + v^2 / (2 a) + v tau - v^2 / (2 a_t) - margin``.
+walker this sets the distance kept, ``1 + v^2 / (2 a) + v tau - v T / 2 - margin``: 1.0 m at
+0.8 m/s, 1.27 m at 1.3 m/s (a faster walker needs more room: her stop costs the robot
+``v tau`` more, and the robot brakes no harder than she does).
 
 ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
@@ -77,9 +80,10 @@ class FollowParams:
         braking_decel_mps2: ``a`` of the braking cap [m/s^2] (0 disables the cap). 1.5: the
             drive's braking limit (the robot tips forward when it brakes much harder).
         braking_margin_m: how far inside the reference distance a stop may end [m].
-        target_decel_mps2: ``a_t``, how hard the braking cap assumes the target stops
-            [m/s^2] (0: it may stop dead, and the robot then trails a 0.8 m/s walker at
-            1.2 m). 1.2: a person who stops within a second.
+        target_stop_time_s: ``T``, how long the braking cap assumes the target takes to
+            stop from any pace [s] (0: she may stop dead, and the robot then trails a
+            0.8 m/s walker at 1.2 m). 0.9: people stop within a step or two, and brake
+            harder the faster they walk.
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop by ~0.2 s, the command a control period).
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
@@ -112,7 +116,7 @@ class FollowParams:
     search_arrive_m: float = 0.5
     braking_decel_mps2: float = 1.5
     braking_margin_m: float = 0.1
-    target_decel_mps2: float = 1.2
+    target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.3
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
@@ -135,7 +139,7 @@ class FollowParams:
             "reference_bearing_rad": Range(-math.pi / 2.0, math.pi / 2.0),
             "max_reverse_mps": Range(0.0, 10.0), "search_speed_mps": Range(0.0, 10.0),
             "coast_catch_up_mps": Range(0.0, 10.0), "search_omega_radps": Range(0.0, 20.0),
-            "braking_decel_mps2": Range(0.0, 20.0), "target_decel_mps2": Range(0.0, 20.0),
+            "braking_decel_mps2": Range(0.0, 20.0), "target_stop_time_s": Range(0.0, 10.0),
             "search_arrive_m": Range(0.0, 10.0), "braking_margin_m": Range(0.0, 10.0),
             "lead_time_s": Range(0.0, 5.0), "reaction_time_s": Range(0.0, 5.0),
             "period_s": Range(1e-3, 10.0),
@@ -149,7 +153,7 @@ class FollowParams:
                 raise ValueError(f"FollowParams.{name} must be > 0, got {value}")
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
-                     "search_arrive_m", "coast_catch_up_mps", "target_decel_mps2",
+                     "search_arrive_m", "coast_catch_up_mps", "target_stop_time_s",
                      "reaction_time_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -248,12 +252,12 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         v_cap = min(v_cap, max(params.search_speed_mps, pace + params.coast_catch_up_mps))
     if params.braking_decel_mps2 > 0:
         # Never faster than what can still stop short of (reference - margin), seeing the
-        # stop tau late, behind a target that itself needs v_t^2 / (2 a_t) to stop.
+        # stop tau late, behind a target that itself needs v_t T / 2 to stop.
         a, tau = params.braking_decel_mps2, params.reaction_time_s
         room = e_d + params.braking_margin_m
-        if params.target_decel_mps2 > 0 and math.isfinite(target_forward_speed_mps) \
+        if params.target_stop_time_s > 0 and math.isfinite(target_forward_speed_mps) \
                 and not searching:
-            room += max(0.0, target_forward_speed_mps) ** 2 / (2.0 * params.target_decel_mps2)
+            room += max(0.0, target_forward_speed_mps) * params.target_stop_time_s / 2.0
         cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau if room > 0.0 else 0.0
         v_cap = min(v_cap, cap)
     v = min(v_cap, max(-params.max_reverse_mps, wanted))

@@ -335,7 +335,7 @@ def test_being_held_back_by_the_planner_does_not_wind_up_the_distance_integral()
 def test_standing_too_close_does_not_wind_up_the_distance_integral():
     # The plain braking curve with a 0.2 m margin (it sets the distance the robot settles at
     # behind a 0.8 m/s walker: the reference).
-    params = FollowParams(target_decel_mps2=0.0, braking_margin_m=0.2, braking_decel_mps2=1.2,
+    params = FollowParams(target_stop_time_s=0.0, braking_margin_m=0.2, braking_decel_mps2=1.2,
                           reaction_time_s=0.0)
 
     def lag_after_walking_off(stand_s):
@@ -363,7 +363,7 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
     # A target walking faster than the braking curve allows at the reference: the cap binds
     # for a long time with a positive error; the integral must not grow meanwhile.
     memory = FollowMemory()
-    stop_dead = FollowParams(target_decel_mps2=0.0)  # the cap ignores the target's speed
+    stop_dead = FollowParams(target_stop_time_s=0.0)  # the cap ignores the target's speed
     for _ in range(600):  # 60 s
         v, _, memory = step(d=1.1, phi=0.0, forward=1.2, memory=memory, params=stop_dead)
     np.testing.assert_allclose(v, braking_cap(0.1 + P.braking_margin_m))
@@ -377,24 +377,24 @@ def test_the_braking_cap_does_not_wind_up_the_distance_integral():
 
 
 def test_the_braking_cap_stops_the_robot_margin_inside_the_reference():
-    """v <= sqrt((a tau)^2 + 2 a R) - a tau with R = e_d + margin + v_t^2 / (2 a_t): at that
+    """v <= sqrt((a tau)^2 + 2 a R) - a tau with R = e_d + margin + v_t T / 2: at that
     speed, seeing the stop tau late and braking at a, the robot covers exactly R more than
-    the target braking at a_t. Checked by stepping both through the stop."""
+    the target stopping in T. Checked by stepping both through the stop."""
     for d, v_t in [(1.1, 2.0), (1.05, 1.2), (1.2, 0.8)]:
-        room = d - 1.0 + P.braking_margin_m + v_t**2 / (2 * P.target_decel_mps2)
+        room = d - 1.0 + P.braking_margin_m + v_t * P.target_stop_time_s / 2
         v, _, _ = step(d=d, phi=0.0, forward=v_t)
         np.testing.assert_allclose(v, min(braking_cap(room), v_t + KP_D * (d - 1.0 - E0_D)))
         u = braking_cap(room)  # the cap's speed, the fastest the robot may go
         dt, x_r, x_t, vr, vt = 1e-4, 0.0, d, u, v_t
         for k in range(int(5.0 / dt)):
-            vt = max(0.0, vt - P.target_decel_mps2 * dt)
+            vt = max(0.0, vt - v_t / P.target_stop_time_s * dt)
             if k * dt >= P.reaction_time_s:
                 vr = max(0.0, vr - P.braking_decel_mps2 * dt)
             x_t, x_r = x_t + vt * dt, x_r + vr * dt
         np.testing.assert_allclose(x_t - x_r, 1.0 - P.braking_margin_m, atol=2e-3)
     # A target that stopped: the plain braking curve, nothing once inside the margin.
     assert step(d=0.9, phi=0.0, forward=0.0)[0] == pytest.approx(0.0, abs=1e-12)
-    stop_dead = FollowParams(target_decel_mps2=0.0)
+    stop_dead = FollowParams(target_stop_time_s=0.0)
     np.testing.assert_allclose(step(d=1.3, phi=0.0, forward=1.0, params=stop_dead)[0],
                                braking_cap(0.3 + P.braking_margin_m))
 
