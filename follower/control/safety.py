@@ -35,8 +35,11 @@ and the raw returns behind the robot:
    at their velocity ``w`` meet when the gap ``|p + (w - u e_x) tau|`` falls below
    ``footprint_radius_m + yield_clearance_m`` within ``yield_horizon_s``; the robot gets
    from its speed now (odometry) to ``u`` at ``brake_decel_mps2`` first. The forward speed is
-   the fastest of ``yield_speed_steps`` speeds from the command down to 0 with no meeting
-   (0 if none): the robot slows and lets them pass in front.
+   the fastest of ``yield_speed_steps`` speeds from the command down to 0 with no meeting:
+   the robot slows and lets them pass in front. If none (someone walking into the robot's
+   side or from behind, whom slowing cannot avoid), the slowest of the speeds up to
+   ``yield_boost_mps`` faster (within rule 1's cap) with no meeting: it lets them pass
+   behind; else 0.
 
 4. **Nothing behind when backing.** A command to back up (the follow law backs off to the
    reference when it ended too close) is cut to 0 unless the rear corridor is free of
@@ -87,6 +90,8 @@ class SafetyParams:
             planner [m/s].
         yield_range_m: people farther than this are not considered [m].
         yield_speed_steps: how many speeds from the command down to 0 rule 3 tries.
+        yield_boost_mps: how much faster than the command rule 3 may go when no slower
+            speed avoids a meeting [m/s] (0: never faster).
     """
 
     enabled: bool = True
@@ -106,6 +111,7 @@ class SafetyParams:
     yield_min_speed_mps: float = 0.3
     yield_range_m: float = 4.0
     yield_speed_steps: int = 11
+    yield_boost_mps: float = 0.6
 
     def validate(self) -> None:
         for name in ("min_person_distance_m", "brake_decel_mps2", "person_decel_mps2",
@@ -113,7 +119,7 @@ class SafetyParams:
                      "corridor_margin_m", "give_way_distance_m", "give_way_gain",
                      "max_reverse_mps", "rear_clearance_m", "give_way_approach_mps",
                      "turn_clearance_m", "yield_horizon_s", "yield_clearance_m",
-                     "yield_min_speed_mps", "yield_range_m"):
+                     "yield_min_speed_mps", "yield_range_m", "yield_boost_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 100.0):
                 raise ValueError(f"SafetyParams.{name} must be in [0, 100], got {value}")
@@ -174,10 +180,12 @@ def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
 
 
 def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
-                params: SafetyParams, current_speed_mps: float | None = None) -> float:
+                params: SafetyParams, current_speed_mps: float | None = None,
+                max_speed_mps: float = math.inf) -> float:
     """Rule 3: the fastest speed in [0, v_mps] that meets nobody who walks (v_mps itself if
     nobody walks near or the command is not forward), reached from ``current_speed_mps``
-    (default: ``v_mps``) at ``brake_decel_mps2``."""
+    (default: ``v_mps``) at ``brake_decel_mps2``; if there is none, the slowest speed up to
+    ``yield_boost_mps`` faster (at most ``max_speed_mps``) that does; else 0."""
     if current_speed_mps is None or not math.isfinite(current_speed_mps):
         current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
@@ -190,12 +198,22 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     if not np.any(walking):
         return v_mps
     clearance = footprint_radius_m + params.yield_clearance_m
+    def clear(u: float) -> bool:
+        return not any(meets(p, w, u, clearance, params.yield_horizon_s,
+                             from_speed_mps=current_speed_mps,
+                             decel_mps2=params.brake_decel_mps2)
+                       for p, w in zip(people_B[walking], velocities_B[walking], strict=True))
+
     for u in np.linspace(v_mps, 0.0, params.yield_speed_steps):
-        if not any(meets(p, w, float(u), clearance, params.yield_horizon_s,
-                         from_speed_mps=current_speed_mps,
-                         decel_mps2=params.brake_decel_mps2)
-                   for p, w in zip(people_B[walking], velocities_B[walking], strict=True)):
+        if clear(float(u)):
             return float(u)
+    # Nothing slower avoids them (someone walking into the robot from the side or from
+    # behind): speed up, if that lets them pass behind, up to max_speed_mps (rule 1's cap).
+    top = min(v_mps + params.yield_boost_mps, max_speed_mps)
+    if top > v_mps:
+        for u in np.linspace(v_mps, top, params.yield_speed_steps)[1:]:
+            if clear(float(u)):
+                return float(u)
     return 0.0
 
 
@@ -240,6 +258,7 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
     half_width = footprint_radius_m + params.corridor_margin_m
     ahead = in_corridor(people_B, half_width, footprint_radius_m=footprint_radius_m)
     rule = NONE
+    rule_1_cap = math.inf
 
     def rear_free() -> bool:
         returns = np.asarray(returns_B, dtype=float).reshape(-1, 2)
@@ -259,16 +278,16 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                 back = min(params.max_reverse_mps,
                            params.give_way_gain * (params.give_way_distance_m - nearest))
                 return -back, omega_radps, GIVING_WAY
-        cap = speed_cap(nearest, params, away_mps=-approach if known else 0.0)
+        cap = rule_1_cap = speed_cap(nearest, params, away_mps=-approach if known else 0.0)
         if v_mps > cap:
             v_mps, rule = cap, BRAKING_CAP
             if nearest <= footprint_radius_m + params.turn_clearance_m:
                 omega_radps = 0.0
     if known:
-        slower = yield_speed(v_mps, people_B, velocities_B, footprint_radius_m, params,
-                             current_speed_mps)
-        if slower < v_mps:
-            v_mps, rule = slower, YIELDING
+        yielded = yield_speed(v_mps, people_B, velocities_B, footprint_radius_m, params,
+                              current_speed_mps, max_speed_mps=rule_1_cap)
+        if yielded != v_mps:
+            v_mps, rule = yielded, YIELDING
     if v_mps < 0.0 and not rear_free():
         v_mps, rule = 0.0, REAR_BLOCKED
     return v_mps, omega_radps, rule

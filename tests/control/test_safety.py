@@ -210,3 +210,24 @@ def test_a_fast_robot_yields_early_enough_to_let_a_crosser_pass():
         x += speed * dt
         worst = min(worst, float(np.hypot(*(person + velocity * (k + 1) * dt - [x, 0.0]))))
     assert worst >= FOOT + P.yield_clearance_m - 1e-3
+
+
+def test_someone_walking_into_the_robots_side_is_let_past_behind_by_speeding_up():
+    """Crowd variant 4: fay walks diagonally at 1.5 m/s towards the robot's left side from
+    just behind it, while the robot (at 1.25 m/s) is told to slow to 1.0. No slower speed
+    avoids her (stopping waits for her to walk in); a little faster lets her pass behind.
+    Never faster than rule 1 allows for someone ahead."""
+    fay, her_velocity = [[-0.5, 0.95]], [[1.23, -0.86]]
+    clearance = FOOT + P.yield_clearance_m
+
+    def meets_at(u):
+        return meets(fay[0], her_velocity[0], u, clearance, P.yield_horizon_s,
+                     from_speed_mps=1.25, decel_mps2=P.brake_decel_mps2)
+
+    assert all(meets_at(u) for u in np.linspace(0.0, 1.0, 11))
+    u = yield_speed(1.0, fay, her_velocity, FOOT, P, current_speed_mps=1.25)
+    assert 1.0 < u <= 1.0 + P.yield_boost_mps and not meets_at(u)
+    assert yield_speed(1.0, fay, her_velocity, FOOT, SafetyParams(yield_boost_mps=0.0),
+                       current_speed_mps=1.25) == 0.0
+    assert yield_speed(1.0, fay, her_velocity, FOOT, P, current_speed_mps=1.25,
+                       max_speed_mps=1.0) == 0.0
