@@ -68,8 +68,9 @@ class FollowParams:
         reference_bearing_rad: phi_ref (thesis: 0).
         distance_pid: forward speed from the distance error (output limit = top speed).
         bearing_pid: angular speed from the bearing error.
-        max_reverse_mps: the robot backs off at most this fast when too close (default 0:
-            it stops; backing up blind to the planner can hit what is behind).
+        max_reverse_mps: the robot backs off at most this fast when too close [m/s]: after
+            a stop that ended inside the reference it backs off to it (0: it stays; the
+            safety layer refuses to back into anything behind, rule 4).
         search_omega_radps: turn rate while the target is lost (a full turn in ~6 s; the
             camera sees 60 deg, 10 frames a second).
         search_speed_mps: top speed while going to the last estimate of a lost target.
@@ -109,7 +110,7 @@ class FollowParams:
         kp=1.0, ki=0.05, kd=0.05, dead_band=0.03, output_limit=2.5, anti_windup_ka=0.0))
     bearing_pid: PidGains = field(default_factory=lambda: PidGains(
         kp=2.0, ki=0.0, kd=0.05, dead_band=0.005, output_limit=1.2, anti_windup_ka=0.0))
-    max_reverse_mps: float = 0.0
+    max_reverse_mps: float = 0.2
     search_omega_radps: float = 1.0
     search_speed_mps: float = 0.5
     coast_catch_up_mps: float = 0.0
@@ -117,7 +118,7 @@ class FollowParams:
     braking_decel_mps2: float = 1.5
     braking_margin_m: float = 0.1
     target_stop_time_s: float = 0.9
-    reaction_time_s: float = 0.3
+    reaction_time_s: float = 0.4
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True

@@ -66,7 +66,8 @@ def test_too_far_drives_forward_by_the_closed_form(d):
 
 def test_too_close_stops_or_backs_off_at_most_max_reverse():
     v, _, _ = step(d=0.5)
-    assert v == 0.0  # default max_reverse_mps = 0
+    assert v == -P.max_reverse_mps  # backs off to the reference, at most this fast
+    assert step(d=0.5, params=FollowParams(max_reverse_mps=0.0))[0] == 0.0  # or stands
     params = FollowParams(max_reverse_mps=0.3)
     v, _, _ = step(d=0.8, params=params)
     np.testing.assert_allclose(v, KP_D * (0.8 - 1.0 + E0_D))
@@ -336,7 +337,7 @@ def test_standing_too_close_does_not_wind_up_the_distance_integral():
     # The plain braking curve with a 0.2 m margin (it sets the distance the robot settles at
     # behind a 0.8 m/s walker: the reference).
     params = FollowParams(target_stop_time_s=0.0, braking_margin_m=0.2, braking_decel_mps2=1.2,
-                          reaction_time_s=0.0)
+                          reaction_time_s=0.0, max_reverse_mps=0.0)
 
     def lag_after_walking_off(stand_s):
         memory, target, robot = follow_a_point_target(
@@ -392,8 +393,9 @@ def test_the_braking_cap_stops_the_robot_margin_inside_the_reference():
                 vr = max(0.0, vr - P.braking_decel_mps2 * dt)
             x_t, x_r = x_t + vt * dt, x_r + vr * dt
         np.testing.assert_allclose(x_t - x_r, 1.0 - P.braking_margin_m, atol=2e-3)
-    # A target that stopped: the plain braking curve, nothing once inside the margin.
-    assert step(d=0.9, phi=0.0, forward=0.0)[0] == pytest.approx(0.0, abs=1e-12)
+    # A target that stopped: the plain braking curve, nothing forward once inside the margin.
+    assert step(d=0.9, phi=0.0, forward=0.0, params=FollowParams(max_reverse_mps=0.0))[0] \
+        == pytest.approx(0.0, abs=1e-12)
     stop_dead = FollowParams(target_stop_time_s=0.0)
     np.testing.assert_allclose(step(d=1.3, phi=0.0, forward=1.0, params=stop_dead)[0],
                                braking_cap(0.3 + P.braking_margin_m))

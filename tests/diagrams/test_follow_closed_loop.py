@@ -100,20 +100,18 @@ def test_same_seed_gives_an_identical_recording(tmp_path):
     assert np.mean(a.recording["detector.measurement"]["valid"]) > 0.5
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "limitation: the braking cap trades the distance kept behind a walker against the "
-    "distance kept after a stop (scenes/empty.yaml: 0.8 m/s, slowing to a stop at 1 m/s^2 "
-    "at ~15.8 s): it walks at 1.16 m and stops at 0.89 m. The cap's margin moves both "
-    "together (0.2 m: person_stops' 1.2 m/s stop ends below 0.85 m), and so does assuming "
-    "the target brakes (target_decel_mps2 1.2: empty walks at 1.04 m, person_stops' "
-    "closest 0.80 m over 10 variants): the tracked speed lags a stop by ~0.35 s. Both at "
-    "once need a tracker that sees the stop sooner"))
 def test_when_the_person_stops_the_robot_stops_near_the_reference(tmp_path):
+    """scenes/empty.yaml: she walks at 0.8 m/s and slows to a stop at 1 m/s^2 at ~15.8 s.
+    The robot follows within 0.1 m of the reference while she walks (the braking cap leaves
+    room for her own stop, which the IMM tracker sees within ~0.15 s), stops at > 0.8 m
+    behind her (measured 0.85 m; the walk at 1.07 m), and then backs off towards the reference
+    (rule 4: nothing behind)."""
     scene = load_scene(ROOT / "scenes" / "empty.yaml")
-    result, _ = run_scene(scene, duration_s=18.0, asset_dir=tmp_path)
+    result, _ = run_scene(scene, duration_s=20.0, asset_dir=tmp_path)
     rec = result.recording
     t = rec["robot.pose_true"].t
     d, _ = true_distance_bearing(rec, t)
     walking = (t > 5.0) & (t < 15.0)
     assert abs(np.mean(d[walking]) - 1.0) < 0.1  # it does follow while she walks
     assert np.min(d[t > 15.0]) > 0.8
+    assert abs(d[-1] - 1.0) < 0.1  # and ends near the reference
