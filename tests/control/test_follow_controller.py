@@ -77,8 +77,8 @@ def test_too_close_stops_or_backs_off_at_most_max_reverse():
 
 def test_second_step_adds_integral_and_derivative():
     g = P.distance_pid
-    _, _, memory = step(d=2.0)
-    v, _, memory2 = step(d=2.5, memory=memory)
+    _, _, memory = step(d=2.0, params=NO_CAP)
+    v, _, memory2 = step(d=2.5, memory=memory, params=NO_CAP)
     E1, E2 = 1.0 - E0_D, 1.5 - E0_D
     expected = g.kp * E2 + g.ki * E1 * P.period_s + g.kd * (E2 - E1) / P.period_s
     np.testing.assert_allclose(v, expected)
