@@ -184,6 +184,8 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
                     safety.GetInputPort("velocity_command"))
     builder.Connect(people.GetOutputPort("people"), safety.GetInputPort("people"))
     builder.Connect(motion.GetOutputPort("people_motion"), safety.GetInputPort("people_motion"))
+    builder.Connect(motion.GetOutputPort("people_motion"),
+                    controller.GetInputPort("people_motion"))
     builder.Connect(pose, safety.GetInputPort("pose_estimate"))
     builder.Connect(odometry.GetOutputPort("twist_estimate"),
                     safety.GetInputPort("twist_estimate"))

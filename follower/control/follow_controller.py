@@ -85,6 +85,11 @@ class FollowParams:
             stop from any pace [s] (0: she may stop dead, and the robot then trails a
             0.8 m/s walker at 1.2 m). 0.9: people stop within a step or two, and brake
             harder the faster they walk.
+        company_radius_m: with someone other than the target this close to the robot [m],
+            the braking cap assumes the target may stop dead (``target_stop_time_s`` is
+            not used): she stops short when someone crosses her way, and a robot that
+            follows close leaves crossers no room (crowd variant 4: a passer-by walking
+            into the robot's side). 0: never.
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop by ~0.2 s, the command a control period).
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
@@ -119,6 +124,7 @@ class FollowParams:
     braking_margin_m: float = 0.1
     target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.4
+    company_radius_m: float = 2.0
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
@@ -143,6 +149,7 @@ class FollowParams:
             "braking_decel_mps2": Range(0.0, 20.0), "target_stop_time_s": Range(0.0, 10.0),
             "search_arrive_m": Range(0.0, 10.0), "braking_margin_m": Range(0.0, 10.0),
             "lead_time_s": Range(0.0, 5.0), "reaction_time_s": Range(0.0, 5.0),
+            "company_radius_m": Range(0.0, 100.0),
             "period_s": Range(1e-3, 10.0),
             "offset_s": Range(0.0, 10.0),
         })
@@ -155,7 +162,7 @@ class FollowParams:
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
                      "search_arrive_m", "coast_catch_up_mps", "target_stop_time_s",
-                     "reaction_time_s"):
+                     "reaction_time_s", "company_radius_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -180,7 +187,8 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
                 target_forward_speed_mps: float = 0.0,
                 line_of_sight_rate_radps: float = 0.0,
                 range_m: float | None = None,
-                target_speed_mps: float | None = None) -> tuple[float, float, FollowMemory]:
+                target_speed_mps: float | None = None,
+                in_company: bool = False) -> tuple[float, float, FollowMemory]:
     """One step of the follow law. Returns (v [m/s], omega [rad/s], the new memory).
 
     ``status`` is a :class:`follower.conventions.TrackStatus` value; any other int (the
@@ -193,7 +201,8 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     straight-line distance to the target (default: ``distance_m``), used instead of the
     forward distance while the planner steers round an obstacle and while searching.
     ``target_speed_mps`` is the target's estimated speed ``|v_t|`` (default: the forward
-    speed), the pace of a coasting prediction.
+    speed), the pace of a coasting prediction. ``in_company``: someone other than the
+    target is within ``company_radius_m``; the braking cap then assumes she may stop dead.
 
     Anti-windup covers every limit downstream of the PID too: the distance integral grows by
     the share ``speed_factor * cos(e_phi)`` of its PID increment, and not at all while the
@@ -257,7 +266,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         a, tau = params.braking_decel_mps2, params.reaction_time_s
         room = e_d + params.braking_margin_m
         if params.target_stop_time_s > 0 and math.isfinite(target_forward_speed_mps) \
-                and not searching:
+                and not searching and not in_company:
             room += max(0.0, target_forward_speed_mps) * params.target_stop_time_s / 2.0
         cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau if room > 0.0 else 0.0
         v_cap = min(v_cap, cap)

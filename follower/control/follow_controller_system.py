@@ -13,6 +13,10 @@ from follower.conventions import (
     VELOCITY_COMMAND_SIZE,
 )
 from follower.estimation.target_geometry import target_distance_bearing
+from follower.perception.people_motion import PEOPLE_MOTION_SIZE, unpack
+
+COMPANY_TARGET_RADIUS_M = 0.6
+"""A candidate this close to the target's estimate is the target (its body on the lidar)."""
 
 _MEMORY_SIZE = 7  # [I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]
 
@@ -31,6 +35,7 @@ class FollowController(LeafSystem):
         - speed_factor
         - target_estimate
         - pose_estimate
+        - people_motion (optional)
         output_ports:
         - velocity_command
 
@@ -44,6 +49,10 @@ class FollowController(LeafSystem):
     * ``speed_factor``: ``[s]`` in [0, 1] [1] from the planner.
     * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in W.
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W.
+    * ``people_motion`` (optional): the lidar's person candidates in W
+      (:mod:`follower.perception.people_motion`); one within ``company_radius_m`` of the
+      robot and more than 0.6 m from the target's estimate puts the robot *in company*
+      (:func:`~follower.control.follow_controller.follow_step`). Unconnected: never.
     * ``velocity_command``: ``[v_mps, omega_radps]`` of B.
 
     Args:
@@ -77,6 +86,8 @@ class FollowController(LeafSystem):
         self._target_estimate_input = self.DeclareVectorInputPort("target_estimate",
                                                                   TARGET_ESTIMATE_SIZE)
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate", POSE_SIZE)
+        self._people_motion_input = self.DeclareVectorInputPort("people_motion",
+                                                                PEOPLE_MOTION_SIZE)
         self._command_index = self.DeclareDiscreteState(VELOCITY_COMMAND_SIZE)
         self._memory_index = self.DeclareDiscreteState(_MEMORY_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -88,6 +99,12 @@ class FollowController(LeafSystem):
     @property
     def params(self) -> FollowParams:
         return self._params
+
+    def _in_company(self, context, target_xy, robot_xy) -> bool:
+        if not self._people_motion_input.HasValue(context):
+            return False
+        people = unpack(self._people_motion_input.Eval(context))[:, :2]
+        return in_company(people, target_xy, robot_xy, self._params.company_radius_m)
 
     def _update(self, context, discrete_state):
         d, phi = self._target_distance_bearing_input.Eval(context)
@@ -107,6 +124,7 @@ class FollowController(LeafSystem):
         v, omega, memory = follow_step(
             target_forward_speed_mps=forward, range_m=range_m, distance_m=float(d),
             target_speed_mps=float(np.hypot(target[2], target[3])),
+            in_company=self._in_company(context, target[:2], pose[:2]),
             line_of_sight_rate_radps=line_of_sight_rate(target_xy, target[2:], pose),
             bearing_rad=float(phi),
             status=_status_value(self._track_status_input.Eval(context)[0]),
@@ -119,6 +137,19 @@ class FollowController(LeafSystem):
             memory.distance_integral, memory.distance_E, memory.bearing_integral,
             memory.bearing_E, memory.last_bearing_rad, float(memory.active),
             float(memory.search_turning)]))
+
+
+def in_company(people_W, target_xy, robot_xy, radius_m: float,
+               target_radius_m: float = COMPANY_TARGET_RADIUS_M) -> bool:
+    """Whether a candidate other than the target (farther than ``target_radius_m`` from
+    its estimate) is within ``radius_m`` of the robot."""
+    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
+    if radius_m <= 0.0 or len(people_W) == 0:
+        return False
+    near = np.hypot(*(people_W - np.asarray(robot_xy, dtype=float)).T) <= radius_m
+    if np.all(np.isfinite(target_xy)):
+        near &= np.hypot(*(people_W - np.asarray(target_xy, dtype=float)).T) > target_radius_m
+    return bool(np.any(near))
 
 
 def line_of_sight_rate(target_xy, target_velocity, pose) -> float:

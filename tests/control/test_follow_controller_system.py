@@ -7,14 +7,16 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from follower.control.follow_controller import FollowMemory, FollowParams, follow_step
-from follower.control.follow_controller_system import FollowController
+from follower.control.follow_controller_system import FollowController, in_company
+from follower.perception.people_motion import PEOPLE_MOTION_SIZE, pack
 from follower.conventions import TrackStatus
 
 WAITING, TRACKING = TrackStatus.WAITING, TrackStatus.TRACKING
 COASTING, LOST = TrackStatus.COASTING, TrackStatus.LOST
 
 INPUTS = {"target_distance_bearing": 2, "track_status": 1, "steering_direction": 1,
-          "free_way": 1, "speed_factor": 1, "target_estimate": 4, "pose_estimate": 3}
+          "free_way": 1, "speed_factor": 1, "target_estimate": 4, "pose_estimate": 3,
+          "people_motion": PEOPLE_MOTION_SIZE}
 OUTPUTS = {"velocity_command": 2}
 
 
@@ -222,3 +224,29 @@ def test_non_finite_status_is_treated_as_not_tracking():
     dut, context = make(distance_bearing=(2.0, 0.1), status=math.nan)
     command, memory = update(dut, context)
     np.testing.assert_allclose(command, [0.0, 0.0])
+
+
+def test_in_company_is_someone_but_the_target_near_the_robot():
+    robot, target = (0.0, 0.0), (1.0, 0.0)
+    assert not in_company(np.zeros((0, 2)), target, robot, 2.0)
+    assert not in_company([[0.9, 0.1]], target, robot, 2.0)  # her own body on the lidar
+    assert in_company([[0.9, 0.1], [0.5, 1.5]], target, robot, 2.0)
+    assert not in_company([[0.9, 0.1], [0.5, 2.5]], target, robot, 2.0)  # too far
+    assert not in_company([[0.5, 1.5]], target, robot, 0.0)  # switched off
+
+
+def test_in_company_the_cap_assumes_she_may_stop_dead():
+    """Walking at 1 m/s 1.05 m ahead: alone the cap leaves room for her own stop; with a
+    passer-by 1.5 m away it does not, and the robot goes slower."""
+    def command(people):
+        dut, context = make(distance_bearing=(1.05, 0.0), target=(1.05, 0.0, 1.0, 0.0),
+                            pose=(0.0, 0.0, 0.0))
+        if people is not None:
+            rows = np.array([[x, y, 0.0, 0.0] for x, y in people]).reshape(-1, 4)
+            dut.GetInputPort("people_motion").FixValue(context, pack(rows))
+        return update(dut, context)[0][0]
+
+    alone, unconnected = command([[1.0, 0.05]]), command(None)
+    assert alone == unconnected
+    in_company_v = command([[1.0, 0.05], [0.3, -1.5]])
+    assert in_company_v < alone - 0.2
