@@ -34,7 +34,9 @@ stops ``margin`` inside the reference if ``v tau + v^2 / (2 a) <= e_d + margin +
     v <= sqrt((a tau)^2 + 2 a R) - a tau          (0 when R <= 0)
 
 (``a = braking_decel_mps2``, ``tau = reaction_time_s``, ``T = target_stop_time_s``; 0 drops
-the target's term: it may stop dead; ``v_t`` the tracked forward speed.) Behind a steady
+the target's term: it may stop dead, as it does while the target is not tracked (a coasting
+prediction may have walked on through a wall she stopped behind) and in company;
+``v_t`` the tracked forward speed.) Behind a steady
 walker this sets the distance kept, ``1 + v^2 / (2 a) + v tau - v T / 2 - margin``: 1.0 m at
 0.8 m/s, 1.27 m at 1.3 m/s (a faster walker needs more room: her stop costs the robot
 ``v tau`` more, and the robot brakes no harder than she does).
@@ -266,7 +268,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         a, tau = params.braking_decel_mps2, params.reaction_time_s
         room = e_d + params.braking_margin_m
         if params.target_stop_time_s > 0 and math.isfinite(target_forward_speed_mps) \
-                and not searching and not in_company:
+                and status == TrackStatus.TRACKING and not in_company:
             room += max(0.0, target_forward_speed_mps) * params.target_stop_time_s / 2.0
         cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau if room > 0.0 else 0.0
         v_cap = min(v_cap, cap)
