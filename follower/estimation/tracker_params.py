@@ -142,7 +142,8 @@ class TrackerParams:
         Ranges: ``period_s`` [1e-3, 10], ``offset_s`` [0, 10], ``range_sigma_m``
         [1e-4, 10], ``range_sigma_coeff_per_m`` [0, 1], ``bearing_sigma_rad`` [1e-5, 1],
         ``acceleration_sigma_mps2`` and ``manoeuvre_acceleration_sigma_mps2`` [0, 20],
-        ``walking_mode_s`` and ``manoeuvre_mode_s`` [0.01, 3600], ``initial_velocity_sigma_mps`` [1e-3, 20],
+        ``walking_mode_s`` and ``manoeuvre_mode_s`` [0.01, 3600],
+        ``initial_velocity_sigma_mps`` [1e-3, 20],
         ``gate_mahalanobis_sq`` [0.01, 1e9] (1e9: no gate), ``gate_min_radius_m`` [0, 10],
         ``gate_max_track_sigma_m`` [1e-3, 10], ``lost_position_sigma_m`` [1e-3, 100],
         ``max_coast_time_s`` [0.01, 3600], ``lost_extrapolation_s`` [0, 60],

@@ -129,13 +129,12 @@ def test_braking_limit_applies_while_the_speed_shrinks():
     np.testing.assert_allclose(limit_command([0.0, 0.0], [-1.0, 0.0], p)[0], -0.97)
     np.testing.assert_allclose(limit_command([-2.0, 0.0], [-1.0, 0.0], p)[0], -1.015)
     # A stop from 1.2 m/s takes 1.2 / 3 = 0.4 s (40 steps) and travels v^2 / (2 b) = 0.24 m.
-    u, travelled = np.array([1.2, 0.0]), 0.0
-    for step in range(1, 100):
+    u, travelled, steps = np.array([1.2, 0.0]), 0.0, 0
+    while u[0] > 0.0 and steps < 100:
         u = limit_command([0.0, 0.0], u, p)
         travelled += u[0] * p.period_s
-        if u[0] == 0.0:
-            break
-    assert step == 40
+        steps += 1
+    assert steps == 40
     np.testing.assert_allclose(travelled, 1.2**2 / 6.0, atol=0.01)
 
 

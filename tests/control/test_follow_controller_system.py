@@ -8,8 +8,8 @@ from pydrake.systems.analysis import Simulator
 
 from follower.control.follow_controller import FollowMemory, FollowParams, follow_step
 from follower.control.follow_controller_system import FollowController, in_company
-from follower.perception.people_motion import PEOPLE_MOTION_SIZE, pack
 from follower.conventions import TrackStatus
+from follower.perception.people_motion import PEOPLE_MOTION_SIZE, pack
 
 WAITING, TRACKING = TrackStatus.WAITING, TrackStatus.TRACKING
 COASTING, LOST = TrackStatus.COASTING, TrackStatus.LOST
