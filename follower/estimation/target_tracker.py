@@ -25,6 +25,9 @@ the output contract)::
     TRACKING --measurement accepted by the gate----------------------> TRACKING
     TRACKING --no measurement, or rejected by the gate---------------> COASTING
     COASTING --measurement accepted by the gate (near the prediction)-> TRACKING
+    TRACKING or COASTING, carried by the lidar since the last marker confirmation
+             --the marker gated out marker_override_frames in a row--> TRACKING, re-initialised
+               (consistent among themselves)                            at the marker
     COASTING --sqrt(lambda_max(P_xy)) > lost_position_sigma_m
                or time since last accepted > max_coast_time_s---------> LOST
     LOST     --any usable measurement (re-initialise at it)-----------> TRACKING
@@ -50,7 +53,11 @@ update's (moved back along its velocity) is that body: no occluder, not velocity
 With ``lidar_velocity_sigma_mps`` > 0 the
 update measures the candidate's velocity too. The lidar never starts or re-acquires a
 track: identity comes only from the marker. Past ``max_lidar_only_s`` without the marker
-the track coasts and is lost as above.
+the track coasts and is lost as above. And when the marker, seen again, is gated out of a
+track the lidar has carried, a few frames in a row and in one place, the lidar has followed
+someone else (a passer-by walking through the target's place while hiding her marker): the
+marker re-initialises the track (``marker_override_frames``), with the velocity of those
+frames.
 ``TrackState.source`` says which sensor updated the track at each step (UpdateSource).
 
 While WAITING the estimate sits ``reference_distance_m`` straight ahead of the robot with
@@ -240,18 +247,7 @@ class TrackManager:
 
         if s.status in (TrackStatus.WAITING, TrackStatus.LOST):
             if z is not None:
-                t_meas, xy, R = z
-                s.mean = np.array([xy[0], xy[1], 0.0, 0.0])
-                s.covariance = np.zeros((4, 4))
-                s.covariance[:2, :2] = R
-                s.covariance[2:, 2:] = np.eye(2) * p.initial_velocity_sigma_mps**2
-                self._reset_models(s)
-                s.filter_time_s = t_meas
-                s.last_seen_s = t_meas
-                s.last_marker_s = t_meas
-                s.last_seen_state = s.mean.copy()
-                s.status = TrackStatus.TRACKING
-                s.source = UpdateSource.MARKER
+                self._start(s, *z)
                 report = StepReport("initialized")
                 self._predict_to(s, time_s)
             elif s.status == TrackStatus.WAITING:
@@ -274,8 +270,13 @@ class TrackManager:
                     s.last_marker_s = t_meas
                     s.last_seen_state = s.mean.copy()
                     s.source = UpdateSource.MARKER
+                    s.gated_count = 0
                     accepted = True
                     report = StepReport("accepted", d2)
+                elif self._marker_overrides(s, t_meas, xy):
+                    self._start(s, t_meas, xy, R, restart=True)
+                    accepted = True
+                    report = StepReport("reinitialized", d2)
                 else:
                     report = StepReport("gated", d2)
             self._predict_to(s, time_s)
@@ -325,6 +326,53 @@ class TrackManager:
         if float(np.hypot(innovation[0], innovation[1])) <= p.gate_min_radius_m:
             return True
         return mahalanobis_sq <= p.gate_mahalanobis_sq
+
+    def _start(self, s: TrackState, t_meas: float, xy, R, restart: bool = False) -> None:
+        """(Re-)initialises the track at a marker measurement ``xy`` (stamp ``t_meas``).
+
+        A fresh track (``restart`` False) starts at rest with ``initial_velocity_sigma_mps``.
+        A restart by the marker override (:meth:`_marker_overrides`) takes the velocity of
+        the gated frames, from the first to this one, with the covariance of that
+        difference (``2 R / dt^2``, at most the fresh track's).
+        """
+        p = self.params
+        velocity, velocity_cov = np.zeros(2), np.eye(2) * p.initial_velocity_sigma_mps**2
+        dt = t_meas - s.gated_first_s
+        if restart and dt > 0.0:
+            velocity = (np.asarray(xy, dtype=float) - s.gated_first_xy) / dt
+            w, V = np.linalg.eigh(2.0 * np.asarray(R, dtype=float) / dt**2)
+            velocity_cov = (V * np.minimum(w, p.initial_velocity_sigma_mps**2)) @ V.T
+        s.mean = np.array([xy[0], xy[1], *velocity])
+        s.covariance = np.zeros((4, 4))
+        s.covariance[:2, :2] = R
+        s.covariance[2:, 2:] = velocity_cov
+        self._reset_models(s)
+        s.filter_time_s = t_meas
+        s.last_seen_s = t_meas
+        s.last_marker_s = t_meas
+        s.last_seen_state = s.mean.copy()
+        s.last_lidar_s = -math.inf  # the lidar's body so far is not to be continued
+        s.gated_count = 0
+        s.status = TrackStatus.TRACKING
+        s.source = UpdateSource.MARKER
+
+    def _marker_overrides(self, s: TrackState, t_meas: float, xy) -> bool:
+        """Counts a marker frame gated out of the track; True when it is the
+        ``marker_override_frames``-th in a row, each within ``marker_override_radius_m`` of
+        the one before and at most two periods after it, and the lidar has carried the
+        track since the marker last confirmed it (:class:`TrackerParams`)."""
+        p = self.params
+        xy = np.asarray(xy, dtype=float)
+        follows = (s.gated_count > 0
+                   and t_meas - s.gated_last_s <= 2.0 * p.period_s + _TIME_TOLERANCE_S
+                   and float(np.linalg.norm(xy - s.gated_last_xy))
+                   <= p.marker_override_radius_m)
+        if not follows:
+            s.gated_count, s.gated_first_s, s.gated_first_xy = 0, t_meas, xy.copy()
+        s.gated_count += 1
+        s.gated_last_s, s.gated_last_xy = t_meas, xy.copy()
+        return (p.marker_override_frames > 0 and s.gated_count >= p.marker_override_frames
+                and s.last_lidar_s > s.last_marker_s)
 
     def _lidar_update(self, s: TrackState, people_W: np.ndarray, time_s: float,
                       robot_xy: np.ndarray, people_velocity_W=None) -> bool:

@@ -39,6 +39,12 @@ class TrackState:
     last_lidar_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
     """The candidate (in W) of the last lidar update."""
     source: UpdateSource = UpdateSource.NONE  # what updated the track at this step
+    gated_count: int = 0
+    """Marker frames in a row gated out of the track (``marker_override_frames``)."""
+    gated_first_s: float = -math.inf  # stamp and position (in W) of the first of them
+    gated_first_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    gated_last_s: float = -math.inf  # ... and of the last
+    gated_last_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
     model_means: np.ndarray = field(default_factory=lambda: np.zeros((imm.MODELS, 4)))
     model_covariances: np.ndarray = field(
         default_factory=lambda: np.tile(np.eye(4), (imm.MODELS, 1, 1)))
@@ -50,16 +56,20 @@ class TrackState:
     def bookkeeping(self) -> np.ndarray:
         """Timers and the stored pose as one vector (for a Drake discrete-state group).
 
-        16 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
+        23 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
         vx, vy; the last marker time; the last lidar update's time and candidate x, y; the
-        update source (last).
+        gated marker frames' count, first stamp, x, y and last stamp, x, y; the update
+        source (last).
         """
         return np.array(
             [self.filter_time_s, self.last_stamp_s, self.last_seen_s, self.pose_time_s,
              *np.asarray(self.pose, dtype=float),
              *np.asarray(self.last_seen_state, dtype=float),
              self.last_marker_s, self.last_lidar_s,
-             *np.asarray(self.last_lidar_xy, dtype=float), float(self.source)]
+             *np.asarray(self.last_lidar_xy, dtype=float),
+             float(self.gated_count), self.gated_first_s,
+             *np.asarray(self.gated_first_xy, dtype=float), self.gated_last_s,
+             *np.asarray(self.gated_last_xy, dtype=float), float(self.source)]
         )
 
     def models_vector(self) -> np.ndarray:
@@ -94,7 +104,12 @@ class TrackState:
             last_marker_s=float(b[11]),
             last_lidar_s=float(b[12]),
             last_lidar_xy=b[13:15].copy(),
-            source=UpdateSource(int(round(b[15]))),
+            gated_count=int(round(b[15])),
+            gated_first_s=float(b[16]),
+            gated_first_xy=b[17:19].copy(),
+            gated_last_s=float(b[19]),
+            gated_last_xy=b[20:22].copy(),
+            source=UpdateSource(int(round(b[22]))),
         )
 
     def position_sigma_m(self) -> float:
@@ -106,5 +121,6 @@ class TrackState:
 class StepReport:
     """What one step did with its measurement (for tests, logs and benchmarks)."""
 
-    outcome: str  # "none", "stale", "invalid", "initialized", "accepted", "gated"
+    outcome: str  # "none", "stale", "invalid", "initialized", "accepted", "gated",
+    # "reinitialized" (the marker override)
     mahalanobis_sq: float = math.nan

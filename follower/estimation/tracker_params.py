@@ -103,6 +103,17 @@ class TrackerParams:
             with something else (2.4 m/s off in a park run). 0.12 m allows 1.2 m/s between
             the window's average and the last 0.1 s. 0: no check. With no lidar update
             before, the velocity must pass the gate on the track's velocity instead.
+        marker_override_frames: the marker, seen this many frames in a row (each within
+            ``marker_override_radius_m`` of the one before, at most a frame missed between
+            them) and gated out of a track the lidar has carried since the marker last
+            confirmed it, re-initialises the track there: the lidar does not know whom it
+            follows, the marker does (a passer-by who walks through the target's place
+            while hiding her marker takes the lidar's track along; park variant 3, crowd
+            variant 17). A track only coasting since its last confirmation keeps its gate
+            (another marker in view does not capture it). 0: never.
+        marker_override_radius_m: how far one gated marker position may lie from the one
+            a frame before and still count as the same marker [m] (a 1.5 m/s walker
+            moves 0.15 m a frame, the range noise at 5 m is 0.3 m).
     """
 
     period_s: float = 0.1
@@ -135,6 +146,8 @@ class TrackerParams:
     lidar_velocity_sigma_mps: float = 0.3
     lidar_continuity_m: float = 0.25
     lidar_velocity_check_m: float = 0.12
+    marker_override_frames: int = 3
+    marker_override_radius_m: float = 0.4
 
     def validate(self) -> None:
         """Raises ValueError naming the first bad field.
@@ -152,8 +165,9 @@ class TrackerParams:
         ``max_lidar_only_s`` [0, 600], ``lidar_occluder_margin_m`` and
         ``lidar_occluder_half_width_m``, ``lidar_static_min_speed_mps``,
         ``lidar_standing_speed_mps``, ``lidar_velocity_gate_mps``,
-        ``lidar_velocity_sigma_mps``, ``lidar_continuity_m`` and ``lidar_velocity_check_m``
-        [0, 10].
+        ``lidar_velocity_sigma_mps``, ``lidar_continuity_m``, ``lidar_velocity_check_m`` and
+        ``marker_override_radius_m`` [0, 10], ``marker_override_frames`` an integer in
+        [0, 100].
         """
         from follower.ranges import Range, check_ranges
 
@@ -186,6 +200,8 @@ class TrackerParams:
             "lidar_continuity_m": Range(0.0, 10.0),
             "lidar_velocity_check_m": Range(0.0, 10.0),
             "lidar_velocity_sigma_mps": Range(0.0, 10.0),
+            "marker_override_radius_m": Range(0.0, 10.0),
+            "marker_override_frames": Range(0, 100, integer=True),
         })
         positive = (
             "period_s",

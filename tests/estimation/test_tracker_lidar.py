@@ -311,3 +311,67 @@ def test_a_velocity_from_a_bad_pairing_of_scans_is_not_measured(lidar_before):
 
     np.testing.assert_allclose(go(True), velocity, atol=0.1)
     assert go(False)[1] > 0.25  # measured, the bogus velocity swings the track (0.3-0.4)
+
+
+def carried_off(t):
+    """Someone who merges with the target at t = 2 s (the lidar sees one body) and walks off
+    to her left at 1 m/s while she walks on: the lidar's one candidate near the track."""
+    her = np.array([1.5 + 0.8 * t, 0.0])
+    if t < 2.0:
+        return her
+    return her + np.array([0.2, 1.0]) * (t - 2.0)
+
+
+def run_carried_off(params, seen_from=3.0, jitter_m=0.0, duration_s=4.0):
+    """The marker is hidden from 2 s (the one who merged with her is in front) and seen
+    again from ``seen_from`` (up to ``jitter_m`` off her in x and y); returns
+    [(t, state, report)]."""
+    dut = TrackManager(params)
+    state, pose, log = dut.initial_state(), np.zeros(3), []
+    rng = np.random.default_rng(3)
+    for k in range(int(round(duration_s / DT)) + 1):
+        t = k * DT
+        her = np.array([1.5 + 0.8 * t, 0.0])
+        at = her + (rng.uniform(-jitter_m, jitter_m, 2) if t >= seen_from else 0.0)
+        seen = t < 2.0 or t >= seen_from
+        state, report = dut.step(state, time_s=t, pose=pose,
+                                 measurement=marker(t, at, pose, seen),
+                                 people_W=np.array([carried_off(t)]))
+        log.append((t, state, report))
+    return log
+
+
+def test_the_marker_takes_back_a_track_the_lidar_carried_off_with_someone_else():
+    """Identity comes from the marker: seen again, gated out of a track the lidar has moved
+    onto someone else, marker_override_frames frames in a row in one place, it re-initialises
+    the track there, with her velocity (park variant 3, crowd variant 17: a passer-by walking
+    through her place while hiding her marker took the track for 10-12 s)."""
+    params = TrackerParams(camera_offset_m=[0.12, 0.0])
+    log = run_carried_off(params)
+    off = [(t, s) for t, s, _ in log if 2.5 <= t < 3.0]
+    assert all(s.source == UpdateSource.LIDAR for _, s in off)
+    assert np.linalg.norm(off[-1][1].mean[:2] - carried_off(off[-1][0])) < 0.2  # carried off
+    outcomes = [r.outcome for t, _, r in log if t >= 3.0 - 1e-9]
+    n = params.marker_override_frames
+    assert outcomes[:n] == ["gated"] * (n - 1) + ["reinitialized"]
+    assert all(o == "accepted" for o in outcomes[n:])
+    t, state, _ = log[-1]
+    assert state.status == TrackStatus.TRACKING
+    np.testing.assert_allclose(state.mean[:2], [1.5 + 0.8 * t, 0.0], atol=0.05)
+    np.testing.assert_allclose(state.mean[2:], [0.8, 0.0], atol=0.1)  # her velocity
+    # Without the override the marker stays gated out and the lidar keeps the wrong body.
+    stuck = run_carried_off(TrackerParams(camera_offset_m=[0.12, 0.0],
+                                          marker_override_frames=0))
+    assert all(r.outcome == "gated" for t, _, r in stuck if t >= 3.0 - 1e-9)
+    assert np.linalg.norm(stuck[-1][1].mean[:2] - carried_off(stuck[-1][0])) < 0.2
+
+
+def test_scattered_gated_markers_do_not_take_the_track():
+    """Gated marker frames that do not stay in one place (each more than
+    marker_override_radius_m from the one before: a flicker of false detections) never
+    re-initialise the track."""
+    params = TrackerParams(camera_offset_m=[0.12, 0.0], marker_override_radius_m=0.1)
+    log = run_carried_off(params, jitter_m=0.3)
+    outcomes = [r.outcome for t, _, r in log if t >= 3.0 - 1e-9]
+    assert "reinitialized" not in outcomes and outcomes.count("gated") >= 8
+    assert np.linalg.norm(log[-1][1].mean[:2] - carried_off(log[-1][0])) < 0.3
