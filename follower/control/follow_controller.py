@@ -92,6 +92,9 @@ class FollowParams:
             not used): she stops short when someone crosses her way, and a robot that
             follows close leaves crossers no room (crowd variant 4: a passer-by walking
             into the robot's side). 0: never.
+        company_min_speed_mps: only someone walking at least this fast (or of unknown
+            velocity) is company [m/s]: a pillar, a tree trunk or someone standing is a
+            person-like lidar candidate too, but crosses nobody's way (0: every candidate).
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop by ~0.2 s, the command a control period).
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
@@ -127,6 +130,7 @@ class FollowParams:
     target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.4
     company_radius_m: float = 2.0
+    company_min_speed_mps: float = 0.0
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
@@ -139,8 +143,9 @@ class FollowParams:
         ``reference_bearing_rad`` [-pi/2, pi/2], speeds (``max_reverse_mps``,
         ``search_speed_mps``, ``coast_catch_up_mps``) [0, 10], ``search_omega_radps``
         [0, 20], decelerations [0, 20] m/s^2, ``search_arrive_m`` and ``braking_margin_m``
-        [0, 10], ``lead_time_s`` [0, 5], ``period_s`` [1e-3, 10], ``offset_s`` [0, 10]; the
-        PIDs' in :meth:`PidGains.validate`."""
+        [0, 10], ``lead_time_s`` [0, 5], ``period_s`` [1e-3, 10], ``offset_s`` [0, 10],
+        ``company_radius_m`` [0, 100], ``company_min_speed_mps`` [0, 10]; the PIDs' in
+        :meth:`PidGains.validate`."""
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, "FollowParams", {
@@ -152,6 +157,7 @@ class FollowParams:
             "search_arrive_m": Range(0.0, 10.0), "braking_margin_m": Range(0.0, 10.0),
             "lead_time_s": Range(0.0, 5.0), "reaction_time_s": Range(0.0, 5.0),
             "company_radius_m": Range(0.0, 100.0),
+            "company_min_speed_mps": Range(0.0, 10.0),
             "period_s": Range(1e-3, 10.0),
             "offset_s": Range(0.0, 10.0),
         })
@@ -164,7 +170,7 @@ class FollowParams:
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
                      "search_arrive_m", "coast_catch_up_mps", "target_stop_time_s",
-                     "reaction_time_s", "company_radius_m"):
+                     "reaction_time_s", "company_radius_m", "company_min_speed_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")

@@ -51,7 +51,8 @@ class FollowController(LeafSystem):
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W.
     * ``people_motion`` (optional): the lidar's person candidates in W
       (:mod:`follower.perception.people_motion`); one within ``company_radius_m`` of the
-      robot and more than 0.6 m from the target's estimate puts the robot *in company*
+      robot, more than 0.6 m from the target's estimate and walking (at least
+      ``company_min_speed_mps``, or of unknown velocity) puts the robot *in company*
       (:func:`~follower.control.follow_controller.follow_step`). Unconnected: never.
     * ``velocity_command``: ``[v_mps, omega_radps]`` of B.
 
@@ -103,8 +104,10 @@ class FollowController(LeafSystem):
     def _in_company(self, context, target_xy, robot_xy) -> bool:
         if not self._people_motion_input.HasValue(context):
             return False
-        people = unpack(self._people_motion_input.Eval(context))[:, :2]
-        return in_company(people, target_xy, robot_xy, self._params.company_radius_m)
+        people = unpack(self._people_motion_input.Eval(context))
+        return in_company(people[:, :2], target_xy, robot_xy, self._params.company_radius_m,
+                          velocities_W=people[:, 2:4],
+                          min_speed_mps=self._params.company_min_speed_mps)
 
     def _update(self, context, discrete_state):
         d, phi = self._target_distance_bearing_input.Eval(context)
@@ -140,13 +143,19 @@ class FollowController(LeafSystem):
 
 
 def in_company(people_W, target_xy, robot_xy, radius_m: float,
-               target_radius_m: float = COMPANY_TARGET_RADIUS_M) -> bool:
+               target_radius_m: float = COMPANY_TARGET_RADIUS_M, *, velocities_W=None,
+               min_speed_mps: float = 0.0) -> bool:
     """Whether a candidate other than the target (farther than ``target_radius_m`` from
-    its estimate) is within ``radius_m`` of the robot."""
+    its estimate) is within ``radius_m`` of the robot and, with ``velocities_W`` ((N, 2),
+    NaN rows unknown), moving at ``min_speed_mps`` or more or of unknown velocity (a pillar,
+    a tree trunk or someone standing by the path does not cross her way)."""
     people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
     if radius_m <= 0.0 or len(people_W) == 0:
         return False
     near = np.hypot(*(people_W - np.asarray(robot_xy, dtype=float)).T) <= radius_m
+    if velocities_W is not None and min_speed_mps > 0.0:
+        speed = np.hypot(*np.asarray(velocities_W, dtype=float).reshape(-1, 2).T)
+        near &= ~(speed < min_speed_mps)  # NaN (unknown) stays in
     if np.all(np.isfinite(target_xy)):
         near &= np.hypot(*(people_W - np.asarray(target_xy, dtype=float)).T) > target_radius_m
     return bool(np.any(near))

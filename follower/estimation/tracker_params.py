@@ -14,8 +14,14 @@ class TrackerParams:
 
     Range noise grows with range like the pinhole range of eq. 3.5 (``d = f X / x``, a pixel
     error ``sigma_px`` on the side ``x`` gives ``sigma_d = d^2 sigma_px / (f X)``):
-    ``sigma_range = range_sigma_m + range_sigma_coeff_per_m * range^2``. The default
-    coefficient is ``0.5 px / (443 px * 0.10 m)`` for the standard 512 px, 60 deg camera.
+    ``sigma_range = range_sigma_m + range_sigma_coeff_per_m * range^2``. The defaults are
+    fitted to the detections of the standard 512 px, 60 deg camera and 0.10 m ArUco marker
+    (2 230 detections of five park, crowd and person_stops runs against the true marker
+    pose): range RMS 0.009 m at 0.8 m, 0.011 at 1.2, 0.015 at 1.6, 0.028 at 2.2 and 0.036 at
+    3 m, i.e. ``0.006 + 0.005 r^2`` (the coefficient is a corner error of ``0.22 px / (443 px
+    * 0.10 m)``); bearing 0.001-0.003 rad (1 sigma), 0.003 where the marker turns. A
+    filter told the noise is larger than it is smooths more than it needs to: with the
+    former ``0.01 + 0.011 r^2`` and 0.005 rad the velocity lagged a brisk stop by 0.3 s.
 
     Attributes:
         period_s: update period [s] (the camera rate).
@@ -119,9 +125,9 @@ class TrackerParams:
     period_s: float = 0.1
     offset_s: float = 0.0
     camera_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    range_sigma_m: float = 0.01
-    range_sigma_coeff_per_m: float = 0.011
-    bearing_sigma_rad: float = 0.005
+    range_sigma_m: float = 0.006
+    range_sigma_coeff_per_m: float = 0.005
+    bearing_sigma_rad: float = 0.003
     acceleration_sigma_mps2: float = 0.7
     manoeuvre_acceleration_sigma_mps2: float = 3.0
     walking_mode_s: float = 5.0

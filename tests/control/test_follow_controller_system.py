@@ -235,6 +235,21 @@ def test_in_company_is_someone_but_the_target_near_the_robot():
     assert not in_company([[0.5, 1.5]], target, robot, 0.0)  # switched off
 
 
+def test_in_company_counts_only_those_who_walk():
+    """With velocities and ``min_speed_mps``: a pillar or someone standing is no company,
+    someone walking is, and so is a candidate whose velocity is not known yet."""
+    robot, target, near = (0.0, 0.0), (1.0, 0.0), [[0.5, 1.5]]
+
+    def company(velocity, min_speed=0.25):
+        return in_company(near, target, robot, 2.0, velocities_W=[velocity],
+                          min_speed_mps=min_speed)
+
+    assert not company([0.0, 0.05]) and not company([0.2, 0.1])
+    assert company([0.0, -0.3]) and company([1.2, 0.0])
+    assert company([np.nan, np.nan])
+    assert company([0.0, 0.0], min_speed=0.0)  # 0: every candidate
+
+
 def test_in_company_the_cap_assumes_she_may_stop_dead():
     """Walking at 1 m/s 1.05 m ahead: alone the cap leaves room for her own stop; with a
     passer-by 1.5 m away it does not, and the robot goes slower."""

@@ -214,8 +214,10 @@ def u_turn(t, side_m=0.7):
 def test_measuring_the_candidates_velocity_keeps_a_person_who_turns_back():
     """The marker faces away after the turn: only the lidar sees her. Position updates alone
     let the constant-velocity prediction run on past the turn and lose her; with the
-    velocity measured as well the track turns with her. (Shown on one model; the IMM's
-    manoeuvring model turns with her on positions alone, and with both it is tighter.)"""
+    velocity measured as well the track turns with her: on one model, and on the IMM. (The
+    IMM on positions alone turned with her while the filter took the marker's noise as
+    0.01 + 0.011 r^2; with the measured 0.006 + 0.005 r^2 its covariance is too small, at
+    the turn, for a lidar gate 0.5 m off the prediction.)"""
     hidden_from = 3.0
 
     def go(sigma, manoeuvre_sigma=0.0):
@@ -239,8 +241,8 @@ def test_measuring_the_candidates_velocity_keeps_a_person_who_turns_back():
     worst_position_only, _ = go(0.0)
     assert worst_position_only > 1.0
     imm_position_only, _ = go(0.0, manoeuvre_sigma=3.0)
-    imm_both, _ = go(0.2, manoeuvre_sigma=3.0)
-    assert imm_both < imm_position_only < 0.5
+    imm_both, state = go(0.2, manoeuvre_sigma=3.0)
+    assert imm_both < 0.5 < imm_position_only and state.mean[2] < -0.8
 
 
 def turn_back(t):
