@@ -48,9 +48,11 @@ hiding the target is not it; a track updated at every step follows the target th
 turn on the spot, whose velocity reverses); and of two or more candidates near the
 prediction of a track walking at ``lidar_static_min_speed_mps`` or more, those slower than
 ``lidar_standing_speed_mps`` are not it (a pillar as thin as a person, someone standing by
-the path: walking past them is not ambiguous). A candidate that continues the last lidar
-update's (moved back along its velocity) is that body: no occluder, not velocity-gated.
-With ``lidar_velocity_sigma_mps`` > 0 the
+the path: walking past them is not ambiguous). Two candidates there within
+``lidar_merge_gap_m`` of each other may merge into one cluster (a passer-by walking
+through her place): for ``lidar_merge_hold_s`` after, one candidate there is no lidar
+update. A candidate that continues the last lidar update's (moved back along its velocity)
+is that body: no occluder, not velocity-gated. With ``lidar_velocity_sigma_mps`` > 0 the
 update measures the candidate's velocity too. The lidar never starts or re-acquires a
 track: identity comes only from the marker. Past ``max_lidar_only_s`` without the marker
 the track coasts and is lost as above. And when the marker, seen again, is gated out of a
@@ -280,6 +282,9 @@ class TrackManager:
                 else:
                     report = StepReport("gated", d2)
             self._predict_to(s, time_s)
+            if people_W is not None and p.lidar_updates:
+                self._note_ambiguity(s, np.asarray(people_W, dtype=float), time_s,
+                                     people_velocity_W)
             if not accepted and people_W is not None and p.lidar_updates and \
                     time_s - s.last_marker_s <= p.max_lidar_only_s + _TIME_TOLERANCE_S:
                 accepted = self._lidar_update(s, np.asarray(people_W, dtype=float), time_s,
@@ -352,6 +357,7 @@ class TrackManager:
         s.last_marker_s = t_meas
         s.last_seen_state = s.mean.copy()
         s.last_lidar_s = -math.inf  # the lidar's body so far is not to be continued
+        s.last_close_pair_s = -math.inf
         s.gated_count = 0
         s.status = TrackStatus.TRACKING
         s.source = UpdateSource.MARKER
@@ -395,6 +401,8 @@ class TrackManager:
             close &= ~standing  # walking past a pillar or someone standing: not them
         if np.count_nonzero(close) != 1:  # none, or ambiguous: identity from the marker only
             return False
+        if time_s - s.last_close_pair_s <= p.lidar_merge_hold_s + _TIME_TOLERANCE_S:
+            return False  # two bodies there a moment ago, one now: merged, whoever it is
         near, near_velocity = people_W[close][0], velocity[close][0]
         if not same[close][0] and occluders(near[None, :], s.mean[:2], robot_xy,
                                             p.lidar_occluder_margin_m,
@@ -415,6 +423,31 @@ class TrackManager:
         s.last_lidar_s, s.last_lidar_xy = time_s, near.copy()
         s.source = UpdateSource.LIDAR
         return True
+
+    def _note_ambiguity(self, s: TrackState, people_W: np.ndarray, time_s: float,
+                        people_velocity_W=None) -> None:
+        """Stamps ``last_close_pair_s`` when two or more candidates (standing ones left out
+        while the track walks, as in the update) lie within ``lidar_ambiguity_radius_m`` of
+        the prediction, two of them within ``lidar_merge_gap_m`` of each other: for
+        ``lidar_merge_hold_s`` after, they may have merged into one cluster (whose centre
+        may be either's) or into one too wide for a person, and one candidate there is no
+        lidar update (park variant 3: a passer-by walking through her place)."""
+        p = self.params
+        if p.lidar_merge_gap_m <= 0.0 or people_W.size == 0:
+            return
+        people_W = people_W.reshape(-1, 2)
+        velocity = np.full_like(people_W, np.nan)
+        if people_velocity_W is not None and np.shape(people_velocity_W) == people_W.shape:
+            velocity = np.asarray(people_velocity_W, dtype=float)
+        finite = np.all(np.isfinite(people_W), axis=1)
+        people_W, velocity = people_W[finite], velocity[finite]
+        standing, _ = standing_and_off(velocity, s.mean[2:], p)
+        close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
+        near = people_W[close & ~standing]
+        if len(near) >= 2:
+            gaps = np.linalg.norm(near[:, None, :] - near[None, :, :], axis=2)
+            if np.min(gaps[np.triu_indices(len(near), 1)]) <= p.lidar_merge_gap_m:
+                s.last_close_pair_s = time_s
 
     def _velocity_fits(self, s: TrackState, near, velocity, time_s: float) -> bool:
         """Whether a candidate's velocity is measured too: it must be known and believable. A

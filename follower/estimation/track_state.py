@@ -45,6 +45,8 @@ class TrackState:
     gated_first_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
     gated_last_s: float = -math.inf  # ... and of the last
     gated_last_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    last_close_pair_s: float = -math.inf
+    """When two candidates near the prediction were last close (``lidar_merge_gap_m``)."""
     model_means: np.ndarray = field(default_factory=lambda: np.zeros((imm.MODELS, 4)))
     model_covariances: np.ndarray = field(
         default_factory=lambda: np.tile(np.eye(4), (imm.MODELS, 1, 1)))
@@ -56,10 +58,10 @@ class TrackState:
     def bookkeeping(self) -> np.ndarray:
         """Timers and the stored pose as one vector (for a Drake discrete-state group).
 
-        23 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
+        24 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
         vx, vy; the last marker time; the last lidar update's time and candidate x, y; the
-        gated marker frames' count, first stamp, x, y and last stamp, x, y; the update
-        source (last).
+        gated marker frames' count, first stamp, x, y and last stamp, x, y; the last
+        close pair's time; the update source (last).
         """
         return np.array(
             [self.filter_time_s, self.last_stamp_s, self.last_seen_s, self.pose_time_s,
@@ -69,7 +71,8 @@ class TrackState:
              *np.asarray(self.last_lidar_xy, dtype=float),
              float(self.gated_count), self.gated_first_s,
              *np.asarray(self.gated_first_xy, dtype=float), self.gated_last_s,
-             *np.asarray(self.gated_last_xy, dtype=float), float(self.source)]
+             *np.asarray(self.gated_last_xy, dtype=float), self.last_close_pair_s,
+             float(self.source)]
         )
 
     def models_vector(self) -> np.ndarray:
@@ -109,7 +112,8 @@ class TrackState:
             gated_first_xy=b[17:19].copy(),
             gated_last_s=float(b[19]),
             gated_last_xy=b[20:22].copy(),
-            source=UpdateSource(int(round(b[22]))),
+            last_close_pair_s=float(b[22]),
+            source=UpdateSource(int(round(b[23]))),
         )
 
     def position_sigma_m(self) -> float:

@@ -109,6 +109,15 @@ class TrackerParams:
             with something else (2.4 m/s off in a park run). 0.12 m allows 1.2 m/s between
             the window's average and the last 0.1 s. 0: no check. With no lidar update
             before, the velocity must pass the gate on the track's velocity instead.
+        lidar_merge_gap_m: two candidates within ``lidar_ambiguity_radius_m`` of the
+            prediction and this close to each other [m] may merge into one cluster (a
+            passer-by walking through her place, park variant 3), whose centre may be
+            either's (or into one too wide for a person: none). 0: no merges. 0.7: two
+            bodies touch at ~0.5 m, and close in by up to 0.2 m a scan.
+        lidar_merge_hold_s: for this long after such a close pair [s], one candidate near
+            the prediction gives no lidar update (the track coasts on its own velocity, or
+            follows the marker): a merge lasts while one walks through the other (0.8 s
+            for two walkers crossing at 1 m/s).
         marker_override_frames: the marker, seen this many frames in a row (each within
             ``marker_override_radius_m`` of the one before, at most a frame missed between
             them) and gated out of a track the lidar has carried since the marker last
@@ -152,6 +161,8 @@ class TrackerParams:
     lidar_velocity_sigma_mps: float = 0.3
     lidar_continuity_m: float = 0.25
     lidar_velocity_check_m: float = 0.12
+    lidar_merge_gap_m: float = 0.7
+    lidar_merge_hold_s: float = 1.0
     marker_override_frames: int = 3
     marker_override_radius_m: float = 0.4
 
@@ -173,7 +184,7 @@ class TrackerParams:
         ``lidar_standing_speed_mps``, ``lidar_velocity_gate_mps``,
         ``lidar_velocity_sigma_mps``, ``lidar_continuity_m``, ``lidar_velocity_check_m`` and
         ``marker_override_radius_m`` [0, 10], ``marker_override_frames`` an integer in
-        [0, 100].
+        [0, 100], ``lidar_merge_gap_m`` [0, 10], ``lidar_merge_hold_s`` [0, 60].
         """
         from follower.ranges import Range, check_ranges
 
@@ -207,6 +218,8 @@ class TrackerParams:
             "lidar_velocity_check_m": Range(0.0, 10.0),
             "lidar_velocity_sigma_mps": Range(0.0, 10.0),
             "marker_override_radius_m": Range(0.0, 10.0),
+            "lidar_merge_gap_m": Range(0.0, 10.0),
+            "lidar_merge_hold_s": Range(0.0, 60.0),
             "marker_override_frames": Range(0, 100, integer=True),
         })
         positive = (

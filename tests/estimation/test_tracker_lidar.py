@@ -104,7 +104,8 @@ def test_a_passer_by_stepping_between_robot_and_target_does_not_take_the_track()
         assert np.linalg.norm(s.mean[:2] - walk(t)) < 0.3, t
     # Without the rule the one candidate near the prediction is bob, and the track follows him.
     taken = run(walk, people, lambda t: not hidden[0] <= t < hidden[1], 8.0,
-                params=TrackerParams(camera_offset_m=[0.12, 0.0], lidar_occluder_margin_m=10.0))
+                params=TrackerParams(camera_offset_m=[0.12, 0.0], lidar_occluder_margin_m=10.0,
+                                     lidar_merge_gap_m=0.0))
     assert any(s.source == UpdateSource.LIDAR for t, s in taken if hides(t, walk(t)))
 
 
@@ -164,7 +165,8 @@ def test_a_passer_by_walking_another_way_is_not_the_target():
     """The marker is hidden; alice walks on +x at 0.8 m/s and is hidden from the lidar too
     for a moment, while bob crosses at 1.2 m/s in -y close to the prediction: his velocity is
     1.4 m/s off the track's, so he is no candidate for it, and the track never moves to him.
-    Without velocities the lone candidate near the prediction is bob."""
+    Without velocities (and without the merge rule, which sees them come together) the lone
+    candidate near the prediction is bob."""
     from follower.estimation.target_tracker import standing_and_off
 
     hidden = (2.0, 5.0)
@@ -175,8 +177,9 @@ def test_a_passer_by_walking_another_way_is_not_the_target():
     def visible(t):
         return not 3.2 <= t < 3.8  # bob in front of her for the lidar
 
-    def go(with_velocities):
-        dut = TrackManager(PARAMS)
+    def go(with_velocities, merge_gap_m=PARAMS.lidar_merge_gap_m):
+        dut = TrackManager(TrackerParams(camera_offset_m=[0.12, 0.0],
+                                         lidar_merge_gap_m=merge_gap_m))
         state, pose, worst = dut.initial_state(), np.zeros(3), 0.0
         for k in range(int(round(6.0 / DT)) + 1):
             t = k * DT
@@ -195,8 +198,8 @@ def test_a_passer_by_walking_another_way_is_not_the_target():
                                      [0.8, 0.0], PARAMS)
     assert standing.tolist() == [False, False, False, True]
     assert off.tolist() == [True, False, False, False]
-    assert go(True) < 0.3
-    assert go(False) > 0.3
+    assert go(True) < 0.3 and go(True, merge_gap_m=0.0) < 0.3
+    assert go(False, merge_gap_m=0.0) > 0.3
 
 
 def u_turn(t, side_m=0.7):
@@ -377,3 +380,32 @@ def test_scattered_gated_markers_do_not_take_the_track():
     outcomes = [r.outcome for t, _, r in log if t >= 3.0 - 1e-9]
     assert "reinitialized" not in outcomes and outcomes.count("gated") >= 8
     assert np.linalg.norm(log[-1][1].mean[:2] - carried_off(log[-1][0])) < 0.3
+
+
+def test_two_bodies_merged_in_the_scan_give_no_lidar_update():
+    """Park variant 3: bob walks through alice's place while he hides her marker. Where
+    their bodies touch the scan has one cluster (here at bob's centre), the one candidate
+    near the prediction. Two candidates there a moment before, 0.5-0.7 m apart
+    (``lidar_merge_gap_m``), make it ambiguous for ``lidar_merge_hold_s``: the track coasts
+    on her velocity and stays hers; without it the track follows the merged cluster off
+    with bob."""
+    def alice(t):
+        return np.array([1.5 + 0.8 * t, 0.0])
+
+    def bob(t):  # crosses her way diagonally, through her place at t = 3 s
+        return alice(3.0) + np.array([0.3, 1.0]) * (t - 3.0)
+
+    def people(t, her):
+        b = bob(t)
+        return np.array([b]) if np.linalg.norm(b - her) < 0.5 else np.array([her, b])
+
+    def seen(t):
+        return not 2.7 <= t < 4.0
+
+    def worst(gap_m):
+        log = run(alice, people, seen, 4.0, params=TrackerParams(
+            camera_offset_m=[0.12, 0.0], lidar_merge_gap_m=gap_m))
+        return max(np.linalg.norm(s.mean[:2] - alice(t)) for t, s in log)
+
+    assert worst(0.7) < 0.25
+    assert worst(0.0) > 0.4
