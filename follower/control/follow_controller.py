@@ -95,6 +95,10 @@ class FollowParams:
         company_min_speed_mps: only someone walking at least this fast (or of unknown
             velocity) is company [m/s]: a pillar, a tree trunk or someone standing is a
             person-like lidar candidate too, but crosses nobody's way (0: every candidate).
+            0.25 (the tracker's ``lidar_standing_speed_mps``): the park's mean distance
+            1.42 -> 1.32 m on 10 variants (the flowers, the trunk, the pillar and carol
+            standing by the tree had made the robot keep a dead stop's room), the crowd the
+            same.
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop by ~0.2 s, the command a control period).
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
@@ -130,7 +134,7 @@ class FollowParams:
     target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.4
     company_radius_m: float = 2.0
-    company_min_speed_mps: float = 0.0
+    company_min_speed_mps: float = 0.25
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True

@@ -252,16 +252,18 @@ def test_in_company_counts_only_those_who_walk():
 
 def test_in_company_the_cap_assumes_she_may_stop_dead():
     """Walking at 1 m/s 1.05 m ahead: alone the cap leaves room for her own stop; with a
-    passer-by 1.5 m away it does not, and the robot goes slower."""
+    passer-by walking 1.5 m away it does not, and the robot goes slower; with someone (or
+    a pillar) standing there it does."""
     def command(people):
         dut, context = make(distance_bearing=(1.05, 0.0), target=(1.05, 0.0, 1.0, 0.0),
                             pose=(0.0, 0.0, 0.0))
         if people is not None:
-            rows = np.array([[x, y, 0.0, 0.0] for x, y in people]).reshape(-1, 4)
+            rows = np.array(people, dtype=float).reshape(-1, 4)
             dut.GetInputPort("people_motion").FixValue(context, pack(rows))
         return update(dut, context)[0][0]
 
-    alone, unconnected = command([[1.0, 0.05]]), command(None)
+    alone, unconnected = command([[1.0, 0.05, 1.0, 0.0]]), command(None)
     assert alone == unconnected
-    in_company_v = command([[1.0, 0.05], [0.3, -1.5]])
+    in_company_v = command([[1.0, 0.05, 1.0, 0.0], [0.3, -1.5, 0.0, 1.2]])
     assert in_company_v < alone - 0.2
+    assert command([[1.0, 0.05, 1.0, 0.0], [0.3, -1.5, 0.0, 0.1]]) == alone  # standing
