@@ -248,7 +248,14 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     previous_dE = memory.distance_E if memory.active else dead_band(e_d, d_gains.dead_band)
     previous_bE = memory.bearing_E if memory.active else dead_band(e_phi, b_gains.dead_band)
     v_pid, i_d, E_d = pid_step(e_d, memory.distance_integral, previous_dE, dt, d_gains)
-    omega, i_b, E_b = pid_step(e_phi, memory.bearing_integral, previous_bE, dt, b_gains)
+    # The bearing integral is the target's: it integrates (and acts) only while the way to
+    # her is free and she is seen; steering round an obstacle or searching it holds, or it
+    # would carry the detour's steering into the follow after it.
+    facing = free_way and status == TrackStatus.TRACKING and not searching
+    omega, i_b, E_b = pid_step(e_phi, memory.bearing_integral if facing else 0.0,
+                               previous_bE, dt, b_gains)
+    if not facing:
+        i_b = memory.bearing_integral
     v = v_pid
     if params.bearing_feedforward and free_way and not searching \
             and math.isfinite(line_of_sight_rate_radps):

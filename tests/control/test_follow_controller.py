@@ -457,3 +457,24 @@ def test_on_a_circle_the_bearing_feed_forward_removes_the_lag_to_the_side_of_the
     assert 0.1 < np.mean(lagging) < 0.2
     fed = circle_follow(FollowParams())
     assert abs(np.mean(fed)) < 0.2 * np.mean(lagging)
+
+
+def test_the_bearing_integral_is_the_targets_only():
+    """With Ki > 0 the bearing integral integrates while the way to her is free and she is
+    seen; steering round an obstacle (or coasting) it holds and does not act, so the detour's
+    steering is not carried into the follow after it."""
+    params = FollowParams(bearing_pid=PidGains(kp=2.0, ki=1.0, output_limit=1.2))
+    memory = FollowMemory()
+    for _ in range(5):
+        _, _, memory = step(phi=0.1, memory=memory, params=params)
+    held = memory.bearing_integral
+    assert held == pytest.approx(5 * 0.1 * params.period_s)
+    for kwargs in ({"free_way": False, "steering": 0.5}, {"status": COASTING}):
+        m = memory
+        for _ in range(5):
+            _, omega, m = step(phi=0.1, memory=m, params=params, **kwargs)
+        assert m.bearing_integral == held
+    _, omega_detour, _ = step(phi=0.1, free_way=False, steering=0.1, memory=memory,
+                              params=params)
+    _, omega_free, _ = step(phi=0.1, memory=memory, params=params)
+    assert omega_free == pytest.approx(omega_detour + params.bearing_pid.ki * held)
