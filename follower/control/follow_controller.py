@@ -4,7 +4,8 @@ Inputs per step: the tracker's distance d and bearing phi to the target (SPEC eq
 bearing positive to the left), its status, and the VFH+ planner's steering direction, free-way
 flag and speed factor. With references d_ref = 1 m, phi_ref = 0::
 
-    e_d   = d - d_ref                          if the way to the target is free
+    e_d   = d - d_ref                          if the way to the target is free (r - d_ref
+                                               with forward_distance False)
           = r - d_ref                          otherwise (r: straight-line range; going
                                                round an obstacle, d can be ~0 or negative)
     e_phi = phi - phi_ref                      if the way to the target is free
@@ -101,6 +102,11 @@ class FollowParams:
             same.
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop by ~0.2 s, the command a control period).
+        forward_distance: the distance error of a free way is the forward distance
+            ``d = r cos(phi)`` (eqs. 3.20-3.21, the thesis) rather than the range ``r``. At a
+            large bearing (she has turned a corner, or comes out from behind an obstacle the
+            robot went round) ``d`` is far shorter than ``r``: the thesis's robot stops to
+            turn though she is 2.5 m away (the heading factor ``cos e_phi`` slows it anyway).
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         bearing_feedforward: add the line of sight's turn rate from the target's estimated
             motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle
@@ -135,6 +141,7 @@ class FollowParams:
     reaction_time_s: float = 0.4
     company_radius_m: float = 2.0
     company_min_speed_mps: float = 0.25
+    forward_distance: bool = True
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
@@ -237,7 +244,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
             omega = math.copysign(params.search_omega_radps, memory.last_bearing_rad or 1.0)
         return 0.0, omega, FollowMemory(last_bearing_rad=memory.last_bearing_rad,
                                          search_turning=turning)
-    e_d = distance_m - params.reference_distance_m
+    e_d = (distance_m if params.forward_distance else range_m) - params.reference_distance_m
     e_phi = bearing_rad - params.reference_bearing_rad
     if not free_way and math.isfinite(steering_rad):
         e_phi = steering_rad

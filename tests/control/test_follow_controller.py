@@ -478,3 +478,18 @@ def test_the_bearing_integral_is_the_targets_only():
                               params=params)
     _, omega_free, _ = step(phi=0.1, memory=memory, params=params)
     assert omega_free == pytest.approx(omega_detour + params.bearing_pid.ki * held)
+
+
+def test_the_range_instead_of_the_forward_distance_at_a_large_bearing():
+    """She came out from behind the table the robot went round: 2.5 m away, 70 deg to the
+    right, the forward distance is 0.86 m. The thesis's law (d = r cos phi) nearly stops to
+    turn; with ``forward_distance`` False the range says she is far and it drives on
+    (slowed by the heading factor cos e_phi)."""
+    r, phi = 2.5, math.radians(-70.0)
+    kwargs = dict(d=r * math.cos(phi), phi=phi, range_m=r, forward=0.3)
+    v_thesis, _, _ = step(**kwargs)
+    v_range, _, _ = step(**kwargs, params=FollowParams(forward_distance=False))
+    assert v_thesis < 0.1 and v_range > 0.5
+    # Straight ahead the two are the same law.
+    same = dict(d=1.5, phi=0.0, range_m=1.5, forward=0.8)
+    assert step(**same)[0] == step(**same, params=FollowParams(forward_distance=False))[0]
