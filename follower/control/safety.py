@@ -45,6 +45,15 @@ and the raw returns behind the robot:
    reference when it ended too close) is cut to 0 unless the rear corridor is free of
    returns for ``rear_clearance_m`` beyond the body, as for rule 2.
 
+5. **Nothing in the way along the arc.** The planner steers round walls and furniture, but
+   a robot turning hard at speed sweeps a band the straight corridors above do not see
+   (doorway variant 10: turning at 1.2 rad/s at 0.7 m/s into a door jamb). For the
+   command's arc (curvature ``omega / v``), the arc length ``s`` at which the footprint
+   plus ``obstacle_margin_m`` first touches any lidar return within ``obstacle_horizon_m``
+   caps the speed like rule 1: the fastest of ``yield_speed_steps`` speeds from the command
+   down to 0 with ``u <= sqrt(2 a (s - obstacle_stop_m)) - a t_r`` on its own arc. People
+   are returns too, but rule 1 keeps them much farther.
+
 The angular speed is never changed except that it is zeroed when the robot is stopped by
 rule 1 with someone inside its turning circle (the footprint radius plus
 ``turn_clearance_m``: turning in place would sweep the chassis corners into them).
@@ -55,7 +64,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-NONE, BRAKING_CAP, GIVING_WAY, YIELDING, REAR_BLOCKED = 0, 1, 2, 3, 4
+NONE, BRAKING_CAP, GIVING_WAY, YIELDING, REAR_BLOCKED, OBSTACLE = 0, 1, 2, 3, 4, 5
 """The ``safety_action`` codes: which rule acted."""
 
 
@@ -92,6 +101,9 @@ class SafetyParams:
         yield_speed_steps: how many speeds from the command down to 0 rule 3 tries.
         yield_boost_mps: how much faster than the command rule 3 may go when no slower
             speed avoids a meeting [m/s] (0: never faster).
+        obstacle_horizon_m: rule 5 looks this far along the arc [m] (0: rule 5 off).
+        obstacle_margin_m: rule 5's band is the footprint radius plus this [m].
+        obstacle_stop_m: rule 5 stops this far along the arc before touching [m].
     """
 
     enabled: bool = True
@@ -112,6 +124,9 @@ class SafetyParams:
     yield_range_m: float = 4.0
     yield_speed_steps: int = 11
     yield_boost_mps: float = 0.6
+    obstacle_horizon_m: float = 2.0
+    obstacle_margin_m: float = 0.02
+    obstacle_stop_m: float = 0.05
 
     def validate(self) -> None:
         for name in ("min_person_distance_m", "brake_decel_mps2", "person_decel_mps2",
@@ -119,7 +134,8 @@ class SafetyParams:
                      "corridor_margin_m", "give_way_distance_m", "give_way_gain",
                      "max_reverse_mps", "rear_clearance_m", "give_way_approach_mps",
                      "turn_clearance_m", "yield_horizon_s", "yield_clearance_m",
-                     "yield_min_speed_mps", "yield_range_m", "yield_boost_mps"):
+                     "yield_min_speed_mps", "yield_range_m", "yield_boost_mps",
+                     "obstacle_horizon_m", "obstacle_margin_m", "obstacle_stop_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 100.0):
                 raise ValueError(f"SafetyParams.{name} must be in [0, 100], got {value}")
@@ -217,6 +233,54 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     return 0.0
 
 
+def arc_contact_m(points_B, v_mps: float, omega_radps: float, band_m: float,
+                  horizon_m: float) -> float:
+    """Arc length [m] the base travels on the arc of curvature ``omega / v`` (straight for
+    ``|omega / v| < 1e-3``) before a circle of radius ``band_m`` about it first touches one
+    of ``points_B`` ahead of the base (0 if one is inside it now, inf if none within
+    ``horizon_m``). On an arc
+    of radius ``R`` about ``c = (0, R)``, a point at ``delta = ||p - c| - |R||`` from the
+    path and at angle ``theta`` along it is touched at ``|R| theta - sqrt(band^2 -
+    delta^2)`` (exact on a straight line)."""
+    p = np.asarray(points_B, dtype=float).reshape(-1, 2)
+    if len(p) == 0 or not v_mps > 0.0:
+        return math.inf
+    kappa = omega_radps / v_mps
+    if abs(kappa) < 1e-3:
+        delta, along = np.abs(p[:, 1]), p[:, 0]
+    else:
+        radius = 1.0 / kappa
+        rel = p - np.array([0.0, radius])
+        delta = np.abs(np.hypot(rel[:, 0], rel[:, 1]) - abs(radius))
+        # Angle swept from the base (at -c) to the point, in the direction of motion.
+        theta = np.arctan2(rel[:, 0], -rel[:, 1] * np.sign(radius)) % (2.0 * math.pi)
+        along = abs(radius) * theta
+    # A point already inside the band counts (at 0) only if the base moves towards it.
+    inside = np.hypot(p[:, 0], p[:, 1]) < band_m
+    hit = (delta < band_m) & (along > 0.0) & (~inside | (p[:, 0] > 0.0))
+    s = np.maximum(along[hit] - np.sqrt(band_m**2 - delta[hit] ** 2), 0.0)
+    s = s[s <= horizon_m]
+    return float(np.min(s)) if len(s) else math.inf
+
+
+def obstacle_speed(v_mps: float, omega_radps: float, returns_B, footprint_radius_m: float,
+                   params: SafetyParams) -> float:
+    """Rule 5: the fastest of ``yield_speed_steps`` speeds in [0, v_mps] whose own arc
+    (at ``omega_radps``) leaves braking room to the first return it would touch."""
+    if v_mps <= 0.0 or params.obstacle_horizon_m <= 0.0:
+        return v_mps
+    a, t_r = params.brake_decel_mps2, params.reaction_time_s
+    band = footprint_radius_m + params.obstacle_margin_m
+    for u in np.linspace(v_mps, 0.0, params.yield_speed_steps):
+        if u <= 0.0:
+            return 0.0
+        s = arc_contact_m(returns_B, float(u), omega_radps, band, params.obstacle_horizon_m)
+        room = s - params.obstacle_stop_m
+        if s == math.inf or (room > 0.0 and u <= math.sqrt(2.0 * a * room) - a * t_r):
+            return float(u)
+    return 0.0
+
+
 def speed_cap(distance_m: float, params: SafetyParams, away_mps: float = 0.0) -> float:
     """The braking cap of rule 1 for a person ``distance_m`` ahead [m/s] (>= 0), walking
     away from the robot at ``away_mps`` (their stop takes ``away^2 / (2 b_p)``)."""
@@ -235,12 +299,13 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                  velocities_B=None, current_speed_mps: float | None = None
                  ) -> tuple[float, float, int]:
     """The command after the safety layer, and which rule acted (:data:`NONE`,
-    :data:`BRAKING_CAP`, :data:`GIVING_WAY`, :data:`YIELDING`, :data:`REAR_BLOCKED`).
+    :data:`BRAKING_CAP`, :data:`GIVING_WAY`, :data:`YIELDING`, :data:`REAR_BLOCKED`,
+    :data:`OBSTACLE`).
 
     Args:
         v_mps, omega_radps: the follow law's command.
         people_B: (N, 2) person candidates' surface points in B [m].
-        returns_B: (M, 2) every lidar return in B [m] (for the rear check).
+        returns_B: (M, 2) every lidar return in B [m] (the rear check, rule 5).
         footprint_radius_m: the robot's footprint radius (from its model) [m].
         params: :class:`SafetyParams`.
         velocities_B: (N, 2) the candidates' velocities over the ground in B's axes [m/s]
@@ -288,6 +353,9 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                               current_speed_mps, max_speed_mps=rule_1_cap)
         if yielded != v_mps:
             v_mps, rule = yielded, YIELDING
+    clear = obstacle_speed(v_mps, omega_radps, returns_B, footprint_radius_m, params)
+    if clear < v_mps:
+        v_mps, rule = clear, OBSTACLE
     if v_mps < 0.0 and not rear_free():
         v_mps, rule = 0.0, REAR_BLOCKED
     return v_mps, omega_radps, rule

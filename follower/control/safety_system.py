@@ -41,7 +41,7 @@ class SafetyLayer(LeafSystem):
     * ``velocity_command`` (output): ``[v_mps, omega_radps]`` after
       :func:`~follower.control.safety.safe_command` (direct feedthrough).
     * ``safety_action``: ``[rule]``, 0 none, 1 braking cap, 2 giving way, 3 yielding, 4 backing
-      refused (something behind).
+      refused (something behind), 5 something in the way along the arc.
 
     Args:
         params: :class:`~follower.control.safety.SafetyParams`.

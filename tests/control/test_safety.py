@@ -1,9 +1,13 @@
 """The safety layer: stops before anyone at 0.5 m whatever the command; gives way."""
 
+import math
+
 import numpy as np
 import pytest
 
 from follower.control.safety import (
+    NONE,
+    OBSTACLE,
     REAR_BLOCKED,
     SafetyParams,
     in_corridor,
@@ -231,3 +235,58 @@ def test_someone_walking_into_the_robots_side_is_let_past_behind_by_speeding_up(
                        current_speed_mps=1.25) == 0.0
     assert yield_speed(1.0, fay, her_velocity, FOOT, P, current_speed_mps=1.25,
                        max_speed_mps=1.0) == 0.0
+
+
+# -- rule 5: nothing in the way along the arc ------------------------------------------------
+
+def test_arc_contact_on_a_straight_line_and_on_a_circle():
+    from follower.control.safety import arc_contact_m
+    band = 0.3
+    # Straight: a point 1 m ahead, 0.18 m aside, is touched after 1 - sqrt(0.3^2 - 0.18^2).
+    assert arc_contact_m([[1.0, 0.18]], 1.0, 0.0, band, 5.0) == pytest.approx(1.0 - 0.24)
+    assert arc_contact_m([[1.0, 0.35]], 1.0, 0.0, band, 5.0) == math.inf  # passed beside
+    assert arc_contact_m([[-0.5, 0.0]], 1.0, 0.0, band, 5.0) == math.inf  # behind
+    # Turning left on a 1 m circle: the point at the top of the circle, (0, 2), lies half a
+    # turn (pi m) along; a point on the path is touched band's chord earlier.
+    assert arc_contact_m([[0.0, 2.0]], 1.0, 1.0, band, 5.0) == pytest.approx(math.pi - band)
+    # The same point is far off the path turning right (and off a straight one).
+    assert arc_contact_m([[0.0, 2.0]], 1.0, -1.0, band, 5.0) == math.inf
+    # A quarter turn right, radius 0.5: the point (0.5, -0.5) is 0.785 m along.
+    assert arc_contact_m([[0.5, -0.5]], 0.5, -1.0, band, 5.0) == pytest.approx(
+        0.25 * math.pi - band, abs=1e-9)
+    # Beyond the horizon: not seen.
+    assert arc_contact_m([[3.0, 0.0]], 1.0, 0.0, band, 2.0) == math.inf
+    # Inside the band now: 0 if ahead, ignored if beside or behind (moving away from it).
+    assert arc_contact_m([[0.2, 0.1]], 1.0, 0.0, band, 5.0) == 0.0
+    assert arc_contact_m([[-0.05, 0.28]], 1.0, 0.0, band, 5.0) == math.inf
+
+
+def test_rule_5_stops_a_turning_robot_short_of_a_jamb_the_corridors_miss():
+    """Doorway variant 10: turning hard at speed into a door jamb. At 1.2 m/s and 2 rad/s
+    right (radius 0.6 m) a jamb 0.58 m ahead and 0.44 m to the right is outside the straight
+    corridor (and no person), but on the arc, 0.78 m along it. The command is cut to a
+    speed that still stops short of it on its own arc; the turn rate is kept."""
+    params = SafetyParams()
+    radius, angle = 0.6, 1.3
+    jamb = [radius * math.sin(angle), -radius * (1.0 - math.cos(angle))]
+    none = np.zeros((0, 2))
+    v, omega, rule = safe_command(1.2, -2.0, people_B=none, returns_B=[jamb],
+                                  footprint_radius_m=FOOT, params=params)
+    assert rule == OBSTACLE and 0.0 < v < 1.2 and omega == -2.0
+    s = arc_contact_m_at(jamb, v, omega)
+    a, t_r = params.brake_decel_mps2, params.reaction_time_s
+    assert v <= math.sqrt(2 * a * max(s - params.obstacle_stop_m, 0.0)) - a * t_r + 1e-9
+    # Driving straight the jamb is passed: no cut.
+    assert safe_command(1.2, 0.0, people_B=none, returns_B=[jamb], footprint_radius_m=FOOT,
+                        params=params) == (1.2, 0.0, NONE)
+    # Off: the command passes.
+    off = SafetyParams(obstacle_horizon_m=0.0)
+    assert safe_command(1.2, -2.0, people_B=none, returns_B=[jamb], footprint_radius_m=FOOT,
+                        params=off)[0] == 1.2
+
+
+def arc_contact_m_at(point, v, omega):
+    from follower.control.safety import arc_contact_m
+    p = SafetyParams()
+    return arc_contact_m([point], v, omega, FOOT + p.obstacle_margin_m,
+                         p.obstacle_horizon_m)
