@@ -131,6 +131,18 @@ def standing_and_off(velocity_W: np.ndarray, track_velocity, params
     return standing, off
 
 
+def finite_candidates(people_W: np.ndarray, people_velocity_W=None):
+    """``(positions, velocities)``, (N, 2) each, of the candidates with finite positions;
+    velocities NaN where unknown (all, when ``people_velocity_W`` is missing or of another
+    shape)."""
+    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
+    velocity = np.full_like(people_W, np.nan)
+    if people_velocity_W is not None and np.shape(people_velocity_W) == people_W.shape:
+        velocity = np.asarray(people_velocity_W, dtype=float)
+    finite = np.all(np.isfinite(people_W), axis=1)
+    return people_W[finite], velocity[finite]
+
+
 def occluders(people_W: np.ndarray, target_xy: np.ndarray, robot_xy: np.ndarray,
               margin_m: float, half_width_m: float) -> np.ndarray:
     """Mask of the candidates that hide ``target_xy`` from ``robot_xy``: at least ``margin_m``
@@ -386,12 +398,7 @@ class TrackManager:
         p = self.params
         if people_W.size == 0:
             return False
-        people_W = people_W.reshape(-1, 2)
-        velocity = np.full_like(people_W, np.nan)
-        if people_velocity_W is not None and np.shape(people_velocity_W) == people_W.shape:
-            velocity = np.asarray(people_velocity_W, dtype=float)
-        finite = np.all(np.isfinite(people_W), axis=1)
-        people_W, velocity = people_W[finite], velocity[finite]
+        people_W, velocity = finite_candidates(people_W, people_velocity_W)
         close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
         standing, off = standing_and_off(velocity, s.mean[2:], p)
         same = self._continuous(s, people_W, velocity, time_s)
@@ -435,12 +442,7 @@ class TrackManager:
         p = self.params
         if p.lidar_merge_gap_m <= 0.0 or people_W.size == 0:
             return
-        people_W = people_W.reshape(-1, 2)
-        velocity = np.full_like(people_W, np.nan)
-        if people_velocity_W is not None and np.shape(people_velocity_W) == people_W.shape:
-            velocity = np.asarray(people_velocity_W, dtype=float)
-        finite = np.all(np.isfinite(people_W), axis=1)
-        people_W, velocity = people_W[finite], velocity[finite]
+        people_W, velocity = finite_candidates(people_W, people_velocity_W)
         standing, _ = standing_and_off(velocity, s.mean[2:], p)
         close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
         near = people_W[close & ~standing]
