@@ -97,6 +97,14 @@ from follower.conventions import (
     UpdateSource,
 )
 from follower.estimation import imm, kalman
+from follower.estimation.lidar_candidates import (  # noqa: F401 (standing_and_off: the API)
+    close_pair,
+    continues,
+    finite_candidates,
+    occluders,
+    standing_and_off,
+    velocity_fits,
+)
 from follower.estimation.target_geometry import (
     interpolate_pose,
     measurement_to_world,
@@ -106,57 +114,12 @@ from follower.estimation.target_geometry import (
 from follower.estimation.track_state import StepReport, TrackState  # noqa: F401 (the API)
 from follower.estimation.tracker_params import TrackerParams  # noqa: F401 (part of the API)
 
-_CONTINUITY_S = 0.5  #: [s] the latest a lidar update can be for a candidate to continue it
-
 #: Slack on time comparisons, so accumulated round-off in periodic times does not decide.
 _TIME_TOLERANCE_S = 1e-9
 
 
 def _is_finite(values) -> bool:
     return bool(np.all(np.isfinite(np.asarray(values, dtype=float))))
-
-
-def standing_and_off(velocity_W: np.ndarray, track_velocity, params
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """Masks of the candidates whose (known) velocity says they stand while the track walks,
-    and of those off the track's velocity by more than the gate (module docstring)."""
-    velocity_W = np.asarray(velocity_W, dtype=float).reshape(-1, 2)
-    track = np.asarray(track_velocity, dtype=float)
-    known = np.all(np.isfinite(velocity_W), axis=1)
-    speed = np.hypot(velocity_W[:, 0], velocity_W[:, 1])
-    walking = float(np.hypot(track[0], track[1])) >= params.lidar_static_min_speed_mps
-    standing = known & walking & (speed < params.lidar_standing_speed_mps)
-    off = known & (np.hypot(velocity_W[:, 0] - track[0], velocity_W[:, 1] - track[1])
-                   > params.lidar_velocity_gate_mps)
-    return standing, off
-
-
-def finite_candidates(people_W: np.ndarray, people_velocity_W=None):
-    """``(positions, velocities)``, (N, 2) each, of the candidates with finite positions;
-    velocities NaN where unknown (all, when ``people_velocity_W`` is missing or of another
-    shape)."""
-    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
-    velocity = np.full_like(people_W, np.nan)
-    if people_velocity_W is not None and np.shape(people_velocity_W) == people_W.shape:
-        velocity = np.asarray(people_velocity_W, dtype=float)
-    finite = np.all(np.isfinite(people_W), axis=1)
-    return people_W[finite], velocity[finite]
-
-
-def occluders(people_W: np.ndarray, target_xy: np.ndarray, robot_xy: np.ndarray,
-              margin_m: float, half_width_m: float) -> np.ndarray:
-    """Mask of the candidates that hide ``target_xy`` from ``robot_xy``: at least ``margin_m``
-    nearer than it and within ``half_width_m`` of the line of sight to it."""
-    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
-    sight = np.asarray(target_xy, dtype=float) - np.asarray(robot_xy, dtype=float)
-    length = float(np.hypot(sight[0], sight[1]))
-    if not length > 1e-9:
-        return np.zeros(len(people_W), dtype=bool)
-    unit = sight / length
-    rel = people_W - np.asarray(robot_xy, dtype=float)
-    along = rel @ unit
-    across = np.abs(rel[:, 0] * unit[1] - rel[:, 1] * unit[0])
-    return (along > 0.0) & (along <= length - margin_m) & (across <= half_width_m)
 
 
 class TrackManager:
@@ -401,7 +364,8 @@ class TrackManager:
         people_W, velocity = finite_candidates(people_W, people_velocity_W)
         close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
         standing, off = standing_and_off(velocity, s.mean[2:], p)
-        same = self._continuous(s, people_W, velocity, time_s)
+        same = continues(people_W, velocity, time_s - s.last_lidar_s, s.last_lidar_xy,
+                         p.lidar_continuity_m)
         if s.status == TrackStatus.COASTING:
             close &= ~off | same  # picked up again after a gap: it must move like the track
         if np.count_nonzero(close) > 1:
@@ -419,8 +383,9 @@ class TrackManager:
         y, d2 = self.gate_distance(s, near, R)
         if not self.in_gate(y, d2):
             return False
-        if p.lidar_velocity_sigma_mps > 0.0 and self._velocity_fits(s, near, near_velocity,
-                                                                    time_s):
+        if p.lidar_velocity_sigma_mps > 0.0 and velocity_fits(
+                near, near_velocity, time_s - s.last_lidar_s, s.last_lidar_xy, s.mean[2:],
+                s.covariance[2:, 2:], p):
             R4 = np.diag([p.lidar_sigma_m**2] * 2 + [p.lidar_velocity_sigma_mps**2] * 2)
             self._update(s, np.r_[near, near_velocity], R4, np.eye(4))
         else:
@@ -445,40 +410,8 @@ class TrackManager:
         people_W, velocity = finite_candidates(people_W, people_velocity_W)
         standing, _ = standing_and_off(velocity, s.mean[2:], p)
         close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
-        near = people_W[close & ~standing]
-        if len(near) >= 2:
-            gaps = np.linalg.norm(near[:, None, :] - near[None, :, :], axis=2)
-            if np.min(gaps[np.triu_indices(len(near), 1)]) <= p.lidar_merge_gap_m:
-                s.last_close_pair_s = time_s
-
-    def _velocity_fits(self, s: TrackState, near, velocity, time_s: float) -> bool:
-        """Whether a candidate's velocity is measured too: it must be known and believable. A
-        velocity pairs the body with the nearest candidate of an earlier scan, and when the
-        body was missed there it is paired with something else (park variant 7: a table
-        corner 0.7 m away, 2.4 m/s). After a lidar update at most 0.5 s before, the
-        candidate moved back along its velocity must land within
-        ``lidar_velocity_check_m`` of that update's; after none (the marker was seen till
-        now), the velocity must pass the gate on the track's,
-        ``dv^T (P_vv + sigma_v^2 I)^-1 dv <= gate_mahalanobis_sq``. Else the position alone
-        is used."""
-        p = self.params
-        if not np.all(np.isfinite(velocity)):
-            return False
-        dt = time_s - s.last_lidar_s
-        if p.lidar_velocity_check_m > 0.0 and 0.0 < dt <= _CONTINUITY_S:
-            back = np.asarray(near) - np.asarray(velocity) * dt
-            return bool(np.linalg.norm(back - s.last_lidar_xy) <= p.lidar_velocity_check_m)
-        S = s.covariance[2:, 2:] + np.eye(2) * p.lidar_velocity_sigma_mps**2
-        return bool(kalman.mahalanobis_squared(np.asarray(velocity) - s.mean[2:], S)
-                    <= p.gate_mahalanobis_sq)
-
-    def _continuous(self, s: TrackState, people_W, velocity, time_s: float) -> np.ndarray:
-        """Mask of the candidates moved back along their velocity near the last update's."""
-        dt = time_s - s.last_lidar_s
-        if not (self.params.lidar_continuity_m > 0.0 and 0.0 < dt <= _CONTINUITY_S):
-            return np.zeros(len(people_W), dtype=bool)
-        back = people_W - np.nan_to_num(velocity, nan=np.inf) * dt
-        return np.linalg.norm(back - s.last_lidar_xy, axis=1) <= self.params.lidar_continuity_m
+        if close_pair(people_W[close & ~standing], p.lidar_merge_gap_m):
+            s.last_close_pair_s = time_s
 
     # -- the filter: one constant-velocity model, or the IMM of two ------------------------
     def _imm(self) -> bool:

@@ -1,0 +1,92 @@
+"""The lidar's person candidates as the tracker sees them (pure numpy): which are usable,
+which stand, which move off the track's velocity, which hide the target, which pairs may
+merge (:mod:`follower.estimation.target_tracker`, module docstring, for the rules)."""
+
+import numpy as np
+
+from follower.estimation import kalman
+
+CONTINUITY_S = 0.5  #: [s] the latest a lidar update can be for a candidate to continue it
+
+def standing_and_off(velocity_W: np.ndarray, track_velocity, params
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Masks of the candidates whose (known) velocity says they stand while the track walks,
+    and of those off the track's velocity by more than the gate (module docstring)."""
+    velocity_W = np.asarray(velocity_W, dtype=float).reshape(-1, 2)
+    track = np.asarray(track_velocity, dtype=float)
+    known = np.all(np.isfinite(velocity_W), axis=1)
+    speed = np.hypot(velocity_W[:, 0], velocity_W[:, 1])
+    walking = float(np.hypot(track[0], track[1])) >= params.lidar_static_min_speed_mps
+    standing = known & walking & (speed < params.lidar_standing_speed_mps)
+    off = known & (np.hypot(velocity_W[:, 0] - track[0], velocity_W[:, 1] - track[1])
+                   > params.lidar_velocity_gate_mps)
+    return standing, off
+
+
+def finite_candidates(people_W: np.ndarray, people_velocity_W=None):
+    """``(positions, velocities)``, (N, 2) each, of the candidates with finite positions;
+    velocities NaN where unknown (all, when ``people_velocity_W`` is missing or of another
+    shape)."""
+    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
+    velocity = np.full_like(people_W, np.nan)
+    if people_velocity_W is not None and np.shape(people_velocity_W) == people_W.shape:
+        velocity = np.asarray(people_velocity_W, dtype=float)
+    finite = np.all(np.isfinite(people_W), axis=1)
+    return people_W[finite], velocity[finite]
+
+
+def occluders(people_W: np.ndarray, target_xy: np.ndarray, robot_xy: np.ndarray,
+              margin_m: float, half_width_m: float) -> np.ndarray:
+    """Mask of the candidates that hide ``target_xy`` from ``robot_xy``: at least ``margin_m``
+    nearer than it and within ``half_width_m`` of the line of sight to it."""
+    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
+    sight = np.asarray(target_xy, dtype=float) - np.asarray(robot_xy, dtype=float)
+    length = float(np.hypot(sight[0], sight[1]))
+    if not length > 1e-9:
+        return np.zeros(len(people_W), dtype=bool)
+    unit = sight / length
+    rel = people_W - np.asarray(robot_xy, dtype=float)
+    along = rel @ unit
+    across = np.abs(rel[:, 0] * unit[1] - rel[:, 1] * unit[0])
+    return (along > 0.0) & (along <= length - margin_m) & (across <= half_width_m)
+
+
+def close_pair(points_W: np.ndarray, gap_m: float) -> bool:
+    """Whether two of ``points_W`` ((N, 2)) lie within ``gap_m`` of each other."""
+    points_W = np.asarray(points_W, dtype=float).reshape(-1, 2)
+    if len(points_W) < 2:
+        return False
+    gaps = np.linalg.norm(points_W[:, None, :] - points_W[None, :, :], axis=2)
+    return bool(np.min(gaps[np.triu_indices(len(points_W), 1)]) <= gap_m)
+
+
+def continues(people_W, velocity_W, dt_s: float, last_xy, radius_m: float) -> np.ndarray:
+    """Mask of the candidates that, moved back along their velocity by ``dt_s`` (the time
+    since the last lidar update, at most :data:`CONTINUITY_S`), land within ``radius_m`` of
+    that update's candidate ``last_xy``: the same body (none if ``radius_m`` is 0)."""
+    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
+    if not (radius_m > 0.0 and 0.0 < dt_s <= CONTINUITY_S):
+        return np.zeros(len(people_W), dtype=bool)
+    back = people_W - np.nan_to_num(np.asarray(velocity_W, dtype=float), nan=np.inf) * dt_s
+    return np.linalg.norm(back - np.asarray(last_xy, dtype=float), axis=1) <= radius_m
+
+
+def velocity_fits(near, velocity, dt_s: float, last_xy, track_velocity, P_vv,
+                  params) -> bool:
+    """Whether a candidate's velocity is measured too: it must be known and believable. A
+    velocity pairs the body with the nearest candidate of an earlier scan, and when the
+    body was missed there it is paired with something else (park variant 7: a table
+    corner 0.7 m away, 2.4 m/s). After a lidar update ``dt_s`` (at most
+    :data:`CONTINUITY_S`) before, the candidate moved back along its velocity must land
+    within ``lidar_velocity_check_m`` of that update's ``last_xy``; after none (the marker
+    was seen till now), the velocity must pass the gate on the track's,
+    ``dv^T (P_vv + sigma_v^2 I)^-1 dv <= gate_mahalanobis_sq``. Else the position alone is
+    used."""
+    if not np.all(np.isfinite(velocity)):
+        return False
+    if params.lidar_velocity_check_m > 0.0 and 0.0 < dt_s <= CONTINUITY_S:
+        back = np.asarray(near) - np.asarray(velocity) * dt_s
+        return bool(np.linalg.norm(back - np.asarray(last_xy)) <= params.lidar_velocity_check_m)
+    S = np.asarray(P_vv, dtype=float) + np.eye(2) * params.lidar_velocity_sigma_mps**2
+    return bool(kalman.mahalanobis_squared(np.asarray(velocity) - np.asarray(track_velocity), S)
+                <= params.gate_mahalanobis_sq)
