@@ -39,7 +39,10 @@ and the raw returns behind the robot:
    the robot slows and lets them pass in front. If none (someone walking into the robot's
    side or from behind, whom slowing cannot avoid), the slowest of the speeds up to
    ``yield_boost_mps`` faster (within rule 1's cap) with no meeting: it lets them pass
-   behind; else 0.
+   behind; else, if the rear corridor is free (as for rule 2), the fastest backing speed
+   down to ``-max_reverse_mps`` with no meeting: it lets them pass in front; else the one of
+   all these speeds with the largest closest approach (standing still waits for someone
+   walking into the robot's side: crowd variant 5, gus).
 
 4. **Nothing behind when backing.** A command to back up (the follow law backs off to the
    reference when it ended too close) is cut to 0 unless the rear corridor is free of
@@ -94,7 +97,10 @@ class SafetyParams:
             plus this [m].
         yield_horizon_s: how far ahead rule 3 looks for a meeting [s] (0: rule 3 off).
         yield_clearance_m: a meeting is a gap (base to body surface) under the footprint
-            radius plus this [m].
+            radius plus this [m]. 0.3: the benchmark's personal space is the footprint plus
+            0.45 m to a person's centre, 0.25 m to the surface of a 0.2 m body, and the
+            candidates' velocities are some 0.1 m/s off (crowd, 10 variants: median
+            intrusion 0.30 s -> 0 with 0.15).
         yield_min_speed_mps: people slower than this are left to rules 1-2 and the
             planner [m/s].
         yield_range_m: people farther than this are not considered [m].
@@ -119,7 +125,7 @@ class SafetyParams:
     give_way_approach_mps: float = 0.15
     turn_clearance_m: float = 0.05
     yield_horizon_s: float = 1.5
-    yield_clearance_m: float = 0.15
+    yield_clearance_m: float = 0.3
     yield_min_speed_mps: float = 0.3
     yield_range_m: float = 4.0
     yield_speed_steps: int = 11
@@ -168,40 +174,52 @@ def nearest_ahead(people_B, half_width_m: float, footprint_radius_m: float = 0.0
     return float(np.min(np.hypot(ahead[:, 0], ahead[:, 1]))) if len(ahead) else math.inf
 
 
-def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
-          horizon_s: float, from_speed_mps: float | None = None,
-          decel_mps2: float = math.inf) -> bool:
-    """Whether the robot driving straight on at ``speed_mps`` and the person at
-    ``velocity_B`` come closer than ``clearance_m`` within ``horizon_s`` (closed form: the
-    closest approach of a straight relative motion). With ``from_speed_mps`` (the robot's
-    speed now) the robot first changes speed to ``speed_mps`` at ``decel_mps2`` (sampled
-    every 0.02 s): a fast robot cannot stop where it stands, a slow one is late."""
+def closest_gap(person_B, velocity_B, speed_mps: float, horizon_s: float,
+                from_speed_mps: float | None = None, decel_mps2: float = math.inf) -> float:
+    """The smallest distance [m] between the base and the person (both moving straight:
+    the robot on at ``speed_mps``, the person at ``velocity_B``) within ``horizon_s``
+    (closed form: the closest approach of a straight relative motion). With
+    ``from_speed_mps`` (the robot's speed now) the robot first changes speed to
+    ``speed_mps`` at ``decel_mps2`` (sampled every 0.02 s): a fast robot cannot stop where
+    it stands, a slow one is late."""
     p = np.asarray(person_B, dtype=float)
     w = np.asarray(velocity_B, dtype=float)
+    best = math.inf
     if from_speed_mps is not None and from_speed_mps != speed_mps and decel_mps2 < math.inf:
         braking = min(abs(from_speed_mps - speed_mps) / decel_mps2, horizon_s)
         tau = np.linspace(0.0, braking, int(math.ceil(braking / 0.02)) + 1)
         x = from_speed_mps * tau \
             + 0.5 * math.copysign(decel_mps2, speed_mps - from_speed_mps) * tau**2
-        gaps = np.hypot(p[0] + w[0] * tau - x, p[1] + w[1] * tau)
-        if np.any(gaps < clearance_m):
-            return True
+        best = float(np.min(np.hypot(p[0] + w[0] * tau - x, p[1] + w[1] * tau)))
         p = p + w * braking - np.array([x[-1], 0.0])
         horizon_s -= braking
     rel = w - np.array([speed_mps, 0.0])
     rel2 = float(rel @ rel)
     tau = 0.0 if rel2 < 1e-12 else min(max(-float(p @ rel) / rel2, 0.0), horizon_s)
     closest = p + rel * tau
-    return float(np.hypot(closest[0], closest[1])) < clearance_m
+    return min(best, float(np.hypot(closest[0], closest[1])))
+
+
+def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
+          horizon_s: float, from_speed_mps: float | None = None,
+          decel_mps2: float = math.inf) -> bool:
+    """Whether the robot driving straight on at ``speed_mps`` and the person at
+    ``velocity_B`` come closer than ``clearance_m`` within ``horizon_s``
+    (:func:`closest_gap`)."""
+    return closest_gap(person_B, velocity_B, speed_mps, horizon_s, from_speed_mps,
+                       decel_mps2) < clearance_m
 
 
 def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
                 params: SafetyParams, current_speed_mps: float | None = None,
-                max_speed_mps: float = math.inf) -> float:
+                max_speed_mps: float = math.inf, min_speed_mps: float = 0.0) -> float:
     """Rule 3: the fastest speed in [0, v_mps] that meets nobody who walks (v_mps itself if
     nobody walks near or the command is not forward), reached from ``current_speed_mps``
     (default: ``v_mps``) at ``brake_decel_mps2``; if there is none, the slowest speed up to
-    ``yield_boost_mps`` faster (at most ``max_speed_mps``) that does; else 0."""
+    ``yield_boost_mps`` faster (at most ``max_speed_mps``) that does; if none, the fastest
+    backing speed down to ``min_speed_mps`` (< 0 only when the rear is free) that does; and
+    if nothing avoids a meeting, the one of all these speeds that keeps the largest closest
+    gap (standing still waits for whoever walks into the robot's side)."""
     if current_speed_mps is None or not math.isfinite(current_speed_mps):
         current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
@@ -214,23 +232,29 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     if not np.any(walking):
         return v_mps
     clearance = footprint_radius_m + params.yield_clearance_m
-    def clear(u: float) -> bool:
-        return not any(meets(p, w, u, clearance, params.yield_horizon_s,
-                             from_speed_mps=current_speed_mps,
-                             decel_mps2=params.brake_decel_mps2)
-                       for p, w in zip(people_B[walking], velocities_B[walking], strict=True))
 
-    for u in np.linspace(v_mps, 0.0, params.yield_speed_steps):
-        if clear(float(u)):
-            return float(u)
+    def worst_gap(u: float) -> float:
+        return min(closest_gap(p, w, u, params.yield_horizon_s,
+                               from_speed_mps=current_speed_mps,
+                               decel_mps2=params.brake_decel_mps2)
+                   for p, w in zip(people_B[walking], velocities_B[walking], strict=True))
+
+    steps = params.yield_speed_steps
+    candidates = list(np.linspace(v_mps, 0.0, steps))
     # Nothing slower avoids them (someone walking into the robot from the side or from
-    # behind): speed up, if that lets them pass behind, up to max_speed_mps (rule 1's cap).
+    # behind): speed up, if that lets them pass behind, up to max_speed_mps (rule 1's cap);
+    # then back off, if that lets them pass in front.
     top = min(v_mps + params.yield_boost_mps, max_speed_mps)
     if top > v_mps:
-        for u in np.linspace(v_mps, top, params.yield_speed_steps)[1:]:
-            if clear(float(u)):
-                return float(u)
-    return 0.0
+        candidates += list(np.linspace(v_mps, top, steps)[1:])
+    if min_speed_mps < 0.0:
+        candidates += list(np.linspace(0.0, min_speed_mps, steps)[1:])
+    gaps = []
+    for u in candidates:
+        gaps.append(worst_gap(float(u)))
+        if gaps[-1] >= clearance:
+            return float(u)
+    return float(candidates[int(np.argmax(gaps))])
 
 
 def arc_contact_m(points_B, v_mps: float, omega_radps: float, band_m: float,
@@ -349,8 +373,10 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
             if nearest <= footprint_radius_m + params.turn_clearance_m:
                 omega_radps = 0.0
     if known:
+        backing = -params.max_reverse_mps if rear_free() else 0.0
         yielded = yield_speed(v_mps, people_B, velocities_B, footprint_radius_m, params,
-                              current_speed_mps, max_speed_mps=rule_1_cap)
+                              current_speed_mps, max_speed_mps=rule_1_cap,
+                              min_speed_mps=backing)
         if yielded != v_mps:
             v_mps, rule = yielded, YIELDING
     clear = obstacle_speed(v_mps, omega_radps, returns_B, footprint_radius_m, params)

@@ -10,6 +10,7 @@ from follower.control.safety import (
     OBSTACLE,
     REAR_BLOCKED,
     SafetyParams,
+    closest_gap,
     in_corridor,
     meets,
     nearest_ahead,
@@ -206,14 +207,15 @@ def test_a_fast_robot_yields_early_enough_to_let_a_crosser_pass():
     reached by braking at brake_decel_mps2, never brings the two within the clearance
     (a step-by-step simulation of both motions)."""
     person, velocity = np.array([2.0, 1.0]), np.array([0.0, -0.9])
-    v = yield_speed(1.9, [person], [velocity], FOOT, P)
+    params = SafetyParams(yield_clearance_m=0.15)  # 0.3 cannot be kept from 1.9 m/s here
+    v = yield_speed(1.9, [person], [velocity], FOOT, params)
     assert v < 1.9
     dt, x, speed, worst = 0.001, 0.0, 1.9, np.inf
-    for k in range(int(P.yield_horizon_s / dt)):
-        speed = max(v, speed - P.brake_decel_mps2 * dt)
+    for k in range(int(params.yield_horizon_s / dt)):
+        speed = max(v, speed - params.brake_decel_mps2 * dt)
         x += speed * dt
         worst = min(worst, float(np.hypot(*(person + velocity * (k + 1) * dt - [x, 0.0]))))
-    assert worst >= FOOT + P.yield_clearance_m - 1e-3
+    assert worst >= FOOT + params.yield_clearance_m - 1e-3
 
 
 def test_someone_walking_into_the_robots_side_is_let_past_behind_by_speeding_up():
@@ -231,10 +233,49 @@ def test_someone_walking_into_the_robots_side_is_let_past_behind_by_speeding_up(
     assert all(meets_at(u) for u in np.linspace(0.0, 1.0, 11))
     u = yield_speed(1.0, fay, her_velocity, FOOT, P, current_speed_mps=1.25)
     assert 1.0 < u <= 1.0 + P.yield_boost_mps and not meets_at(u)
-    assert yield_speed(1.0, fay, her_velocity, FOOT, SafetyParams(yield_boost_mps=0.0),
-                       current_speed_mps=1.25) == 0.0
-    assert yield_speed(1.0, fay, her_velocity, FOOT, P, current_speed_mps=1.25,
-                       max_speed_mps=1.0) == 0.0
+    # Not allowed faster (no boost, or rule 1's cap): of the speeds it may take, the one
+    # whose closest approach is the largest (keeping on beats standing in her way).
+    def gap_at(u):
+        return closest_gap(fay[0], her_velocity[0], u, P.yield_horizon_s,
+                           from_speed_mps=1.25, decel_mps2=P.brake_decel_mps2)
+
+    best = max(gap_at(u) for u in np.linspace(0.0, 1.0, 11))
+    for kwargs in ({"params": SafetyParams(yield_boost_mps=0.0)},
+                   {"params": P, "max_speed_mps": 1.0}):
+        u = yield_speed(1.0, fay, her_velocity, FOOT, current_speed_mps=1.25, **kwargs)
+        assert 0.0 <= u <= 1.0 and gap_at(u) == pytest.approx(best)
+    assert gap_at(1.0) > gap_at(0.0) + 0.1
+
+
+def test_backing_off_lets_someone_walking_at_the_robot_pass_in_front():
+    """Someone 1.2 m to the left, 0.4 m ahead, walking across at 1.2 m/s, the robot at
+    rest told to go 0.5 m/s: going on or standing meets him (he passes 0.4 m from the base),
+    faster is not allowed (rule 1's cap); backing off lets him pass in front, when the rear
+    is free, and not faster than max_reverse_mps. With the rear blocked: it stands."""
+    person, velocity = [[0.4, 1.2]], [[0.0, -1.2]]
+    clearance = FOOT + P.yield_clearance_m
+
+    def gap_at(u):
+        return closest_gap(person[0], velocity[0], u, P.yield_horizon_s,
+                           from_speed_mps=0.0, decel_mps2=P.brake_decel_mps2)
+
+    assert all(gap_at(u) < clearance for u in np.linspace(0.0, 0.5, 11))
+    u = yield_speed(0.5, person, velocity, FOOT, P, current_speed_mps=0.0,
+                    max_speed_mps=0.5, min_speed_mps=-P.max_reverse_mps)
+    assert -P.max_reverse_mps <= u < 0.0 and gap_at(u) >= clearance
+    # The fastest such backing speed: one step less is not clear.
+    assert gap_at(u + P.max_reverse_mps / (P.yield_speed_steps - 1)) < clearance
+    # Without the cap a faster pass ahead of him is no option either (he is too close):
+    # the safety layer backs off too, and stands when something is right behind.
+    v, _, rule = safe_command(0.5, 0.0, people_B=person, returns_B=person,
+                              footprint_radius_m=FOOT, params=P, velocities_B=velocity,
+                              current_speed_mps=0.0)
+    assert rule == 3 and v < 0.0 and gap_at(v) >= clearance
+    wall = person + [[-0.6, 0.0], [-0.6, 0.1], [-0.6, -0.1]]  # returns right behind
+    v, _, _ = safe_command(0.5, 0.0, people_B=person, returns_B=wall,
+                           footprint_radius_m=FOOT, params=P, velocities_B=velocity,
+                           current_speed_mps=0.0)
+    assert v == 0.0
 
 
 # -- rule 5: nothing in the way along the arc ------------------------------------------------
