@@ -35,7 +35,11 @@ class SafetyLayer(LeafSystem):
     * ``people_motion``: the same candidates in W with their velocities
       (:class:`~follower.perception.people_motion_system.PeopleMotion`).
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W (odometry), to turn the
-      velocities into B's axes.
+      velocities into B's axes, and to place the candidates where they are *now*: the scan
+      is up to a lidar period old, and the robot has moved since (0.15 m at 1.5 m/s), and
+      so have they. Each candidate's W position is moved on along its velocity (if known)
+      by the scan's age and put into the current B; without ``people_motion`` (or if it
+      does not match ``people``), the scan's B positions as they are.
     * ``twist_estimate``: ``[v_mps, omega_radps]`` (odometry): the speed rule 3 starts from.
       Optional: unconnected, the command's speed.
     * ``velocity_command`` (output): ``[v_mps, omega_radps]`` after
@@ -82,11 +86,24 @@ class SafetyLayer(LeafSystem):
             return None
         return moving[:, 2:4] @ rotation_2d(heading)  # R^T v, row by row
 
+    def _people_now_B(self, context, people_B: np.ndarray) -> np.ndarray:
+        """The candidates where they are now, in the current B (see ``pose_estimate``)."""
+        moving = people_motion.unpack(self._people_motion_input.Eval(context))
+        pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
+        if len(moving) != len(people_B) or not np.all(np.isfinite(pose)) \
+                or not np.all(np.isfinite(moving[:, :2])):
+            return people_B
+        period = 1.0 / self._lidar.rate_hz
+        t = context.get_time()
+        age = t - np.floor(t / period + 1e-9) * period
+        now_W = moving[:, :2] + np.nan_to_num(moving[:, 2:4]) * age
+        return (now_W - pose[:2]) @ rotation_2d(float(pose[2]))  # R^T (p - o), row by row
+
     def _apply(self, context) -> np.ndarray:
         v, omega = self._velocity_command_input.Eval(context)
         points, hit = scan_points_B(self._scan_input.Eval(context), self._angles,
                                     self._lidar.max_range_m, self._mount)
-        people_B = unpack(self._people_input.Eval(context))[:, :2]
+        people_B = self._people_now_B(context, unpack(self._people_input.Eval(context))[:, :2])
         v, omega, rule = safe_command(
             float(v), float(omega), people_B=people_B, returns_B=points[hit],
             footprint_radius_m=self._footprint, params=self._params,

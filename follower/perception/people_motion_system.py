@@ -27,11 +27,17 @@ class PeopleMotion(LeafSystem):
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W (odometry).
     * ``people_motion``: ``[count, x_m, y_m, vx_mps, vy_mps, ...]`` in W, the candidates in
       the order of ``people`` (:mod:`follower.perception.people_motion`; NaN velocity:
-      unknown). Direct feedthrough from ``people`` and ``pose_estimate``.
+      unknown). Direct feedthrough from ``people`` (and from ``pose_estimate`` until the
+      first roll after a scan).
 
     State: the two snapshots of :mod:`follower.perception.people_motion`, rolled once a scan
     (``offset_s`` after it) and stamped with the scan's time (the lidar scans at multiples
-    of its period).
+    of its period); and the pose the scan was placed in W with, ``[scan_time_s, x_m, y_m,
+    heading_rad]``, latched at the roll. Between scans the ``people`` input holds the last
+    scan's candidates in B *as the robot stood then*: placing them with the pose of the
+    moment would carry them along with the robot (1.5 m/s, 0.1 s after the scan: 0.15 m,
+    and 0.5 m/s of velocity over a 0.3 s window; crowd variant 33), so the output uses the
+    latched pose.
 
     Args:
         lidar: the lidar's parameters (its rate).
@@ -49,6 +55,7 @@ class PeopleMotion(LeafSystem):
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate",
                                                                 BasicVector(POSE_SIZE))
         self._snapshots_index = self.DeclareDiscreteState(people_motion.empty_snapshots())
+        self._scan_pose_index = self.DeclareDiscreteState(np.r_[-np.inf, np.zeros(POSE_SIZE)])
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._period, offset_sec=offset_s,
                                                 update=self._update)
         self._people_motion_output = self.DeclareVectorOutputPort(
@@ -57,21 +64,32 @@ class PeopleMotion(LeafSystem):
     def _scan_time(self, t: float) -> float:
         return float(np.floor(t / self._period + 1e-9) * self._period)
 
-    def _people_W(self, context) -> np.ndarray:
+    def _pose(self, context) -> np.ndarray:
+        """The pose the current scan is placed with: latched at its roll, or (before the
+        roll, ``offset_s`` after the scan) the pose estimate of the moment."""
+        latched = context.get_discrete_state(self._scan_pose_index).value()
+        if abs(latched[0] - self._scan_time(context.get_time())) < 1e-9:
+            return np.asarray(latched[1:], dtype=float)
+        return np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
+
+    def _people_W(self, context, pose) -> np.ndarray:
         people_B = unpack(self._people_input.Eval(context))[:, :2]
-        pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         if not np.all(np.isfinite(pose)):
             return np.full_like(people_B, np.nan)
         return pose[:2] + people_B @ rotation_2d(float(pose[2])).T
 
     def _update(self, context, discrete_state):
         snapshots = context.get_discrete_state(self._snapshots_index).value()
+        scan_time = self._scan_time(context.get_time())
+        pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         discrete_state.get_mutable_vector(self._snapshots_index).SetFromVector(
-            people_motion.roll(snapshots, self._scan_time(context.get_time()),
-                               self._people_W(context), self._window))
+            people_motion.roll(snapshots, scan_time, self._people_W(context, pose),
+                               self._window))
+        discrete_state.get_mutable_vector(self._scan_pose_index).SetFromVector(
+            np.r_[scan_time, pose])
 
     def _calc(self, context, output: BasicVector) -> None:
         snapshots = context.get_discrete_state(self._snapshots_index).value()
         output.SetFromVector(people_motion.pack(people_motion.motion(
-            snapshots, self._scan_time(context.get_time()), self._people_W(context),
-            self._window)))
+            snapshots, self._scan_time(context.get_time()),
+            self._people_W(context, self._pose(context)), self._window)))

@@ -89,3 +89,26 @@ def test_yielding_starts_from_the_odometry_speed():
                             velocities_B=[[0.0, -0.9]], current_speed_mps=0.4)
     assert slow == pytest.approx(expected) and slow[2] == YIELDING
     assert slow[0] != fast[0]
+
+
+def test_people_are_placed_where_they_are_now_not_where_the_scan_saw_them():
+    """0.05 s after the scan the robot has moved 0.075 m on (odometry) and a walker 0.05 m
+    (her velocity): the law sees her in the current B, 0.025 m nearer than the scan did."""
+    dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
+    context = dut.CreateDefaultContext()
+    context.SetTime(0.05)
+    dut.GetInputPort("velocity_command").FixValue(context, [1.5, 0.0])
+    dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
+    dut.GetInputPort("pose_estimate").FixValue(context, [0.075, 0.0, 0.0])
+    dut.GetInputPort("people").FixValue(context, people((1.2, 0.05)))  # B at the scan
+    dut.GetInputPort("people_motion").FixValue(context,
+                                               people_motion.pack([[1.2, 0.05, 1.0, 0.0]]))
+    v, _ = dut.GetOutputPort("velocity_command").Eval(context)
+    expected = safe_command(1.5, 0.0, people_B=[[1.175, 0.05]], returns_B=np.zeros((0, 2)),
+                            footprint_radius_m=FOOT, params=SafetyParams(),
+                            velocities_B=[[1.0, 0.0]])
+    stale = safe_command(1.5, 0.0, people_B=[[1.2, 0.05]], returns_B=np.zeros((0, 2)),
+                         footprint_radius_m=FOOT, params=SafetyParams(),
+                         velocities_B=[[1.0, 0.0]])
+    assert v == pytest.approx(expected[0]) and expected[1:] == (0.0, BRAKING_CAP)
+    assert expected[0] < stale[0]

@@ -72,3 +72,27 @@ def test_the_system_places_candidates_in_w_and_measures_them_over_the_ground():
     m = pm.unpack(dut.GetOutputPort("people_motion").Eval(context))
     np.testing.assert_allclose(m[:, :2], [person_W, pillar_W], atol=1e-9)
     np.testing.assert_allclose(m[:, 2:], [[1.0, 0.0], [0.0, 0.0]], atol=1e-6)
+
+
+def test_between_scans_the_candidates_stay_where_the_scan_saw_them():
+    """The ``people`` input holds the last scan's candidates in B as the robot stood then;
+    the robot drives on at 1.5 m/s. Placed with the pose of the moment they would move with
+    the robot (0.15 m and 0.5 m/s of bogus velocity 0.1 s on); placed with the scan's pose
+    they stand still, as they do."""
+    lidar = LidarParams(num_beams=36, rate_hz=10.0)
+    dut = PeopleMotion(lidar, window_s=0.3, offset_s=0.01)
+    context = dut.CreateDefaultContext()
+    simulator = Simulator(dut, context)
+    pillar_W = np.array([3.0, 1.0])
+    for k in range(6):
+        t_scan = 0.1 * k
+        robot = np.array([1.5 * t_scan, 0.0])
+        dut.GetInputPort("people").FixValue(context, people_B(pillar_W - robot))
+        for step in range(1, 10):  # the roll at t_scan + 0.01 latches the pose then
+            t = t_scan + 0.01 * step
+            dut.GetInputPort("pose_estimate").FixValue(context, [1.5 * t, 0.0, 0.0])
+            simulator.AdvanceTo(t + 1e-6)
+            m = pm.unpack(dut.GetOutputPort("people_motion").Eval(context))
+            np.testing.assert_allclose(m[0, :2], pillar_W + [0.015, 0.0], atol=1e-9)
+            if k >= 3:
+                np.testing.assert_allclose(m[0, 2:], [0.0, 0.0], atol=1e-9)
