@@ -70,7 +70,11 @@ class FollowParams:
         reference_distance_m: d_ref (thesis: 1 m).
         reference_bearing_rad: phi_ref (thesis: 0).
         distance_pid: forward speed from the distance error (output limit = top speed).
-        bearing_pid: angular speed from the bearing error.
+        bearing_pid: angular speed from the bearing error (output limit = top turn rate,
+            2.0 rad/s; the drive allows 3): at 1.2 the robot turned too slowly after her
+            in the park's sharp corner and round the table (10 variants: 1.315 -> 1.278 m,
+            RMSE 0.554 -> 0.487 m; variant 7 failed at 1.2; the other scenes within
+            0.01 m).
         max_reverse_mps: the robot backs off at most this fast when too close [m/s]: after
             a stop that ended inside the reference it backs off to it (0: it stays; the
             safety layer refuses to back into anything behind, rule 4).
@@ -129,7 +133,7 @@ class FollowParams:
     distance_pid: PidGains = field(default_factory=lambda: PidGains(
         kp=1.0, ki=0.05, kd=0.05, dead_band=0.03, output_limit=2.5, anti_windup_ka=0.0))
     bearing_pid: PidGains = field(default_factory=lambda: PidGains(
-        kp=2.0, ki=0.0, kd=0.05, dead_band=0.005, output_limit=1.2, anti_windup_ka=0.0))
+        kp=2.0, ki=0.0, kd=0.05, dead_band=0.005, output_limit=2.0, anti_windup_ka=0.0))
     max_reverse_mps: float = 0.2
     search_omega_radps: float = 1.0
     search_speed_mps: float = 0.5

@@ -331,3 +331,13 @@ def arc_contact_m_at(point, v, omega):
     p = SafetyParams()
     return arc_contact_m([point], v, omega, FOOT + p.obstacle_margin_m,
                          p.obstacle_horizon_m)
+
+
+def test_rule_3_keeps_the_benchmarks_personal_space():
+    """The benchmark counts intrusion within INTRUSION_DISTANCE_M of a person's centre; rule 3
+    measures its clearance to the body's surface (the lidar's points). The default keeps
+    at least that much, for a body of the default radius."""
+    from follower.evaluation.benchmark_metrics import INTRUSION_DISTANCE_M
+    from follower.scene_spec import PersonSpec
+
+    assert P.yield_clearance_m + PersonSpec().radius_m >= INTRUSION_DISTANCE_M

@@ -14,6 +14,7 @@ import pytest
 
 from diagrams.follow import run_scene
 from diagrams.station import build_station
+from follower.control.safety import SafetyParams
 from follower.scene import load_scene, load_scene_text, scene_to_yaml
 from follower.scene_spec import FaultsSpec
 
@@ -103,7 +104,12 @@ def test_blind_the_robot_coasts_and_stops_rather_than_drive_into_the_wall(tmp_pa
     assert not measurement.data[blind, 0].any()  # no detection during the blackout
     assert rec["robot.pose_true"].data[:, 0].max() > 3.0  # it drove on towards the wall blind
     assert result.metrics["collisions"] == 0
-    assert result.metrics["min_clearance_m"] > 0.2  # it stopped short (0.54 m)
+    # It stopped short: searching, it went back to where she was last seen, beside the
+    # wall (the planner leaves out returns near the target's estimate, lost or not), and
+    # safety rule 5 stopped it outside its stop margin (0.19 m; 0.54 m with the bearing
+    # PID limited to 1.2 rad/s, which searched another way).
+    safety = SafetyParams()
+    assert result.metrics["min_clearance_m"] > safety.obstacle_stop_m + safety.obstacle_margin_m
 
 
 @pytest.mark.slow
