@@ -79,7 +79,7 @@ class FollowParams:
             a stop that ended inside the reference it backs off to it (0: it stays; the
             safety layer refuses to back into anything behind, rule 4).
         search_omega_radps: turn rate while the target is lost (a full turn in ~6 s; the
-            camera sees 60 deg, 10 frames a second).
+            camera sees 60 deg, 20 frames a second).
         search_speed_mps: top speed while going to the last estimate of a lost target.
         coast_catch_up_mps: while coasting, the robot goes at most this much faster than
             the target's estimated speed (at least ``search_speed_mps``).
@@ -105,7 +105,9 @@ class FollowParams:
             standing by the tree had made the robot keep a dead stop's room), the crowd the
             same.
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
-            (the tracker's velocity lags a stop by ~0.2 s, the command a control period).
+            (the tracker's velocity lags a stop, the command a control period). 0.33 at
+            the 20 Hz camera (0.4 at 10 Hz): person_stops, 10 variants at 20 Hz, closest
+            to her 0.898 m at 0.4, 0.855 m at 0.3 (target >= 0.85 in every run).
         forward_distance: the distance error of a free way is the forward distance
             ``d = r cos(phi)`` (eqs. 3.20-3.21, the thesis) rather than the range ``r``. At a
             large bearing (she has turned a corner, or comes out from behind an obstacle the
@@ -142,7 +144,7 @@ class FollowParams:
     braking_decel_mps2: float = 1.5
     braking_margin_m: float = 0.1
     target_stop_time_s: float = 0.9
-    reaction_time_s: float = 0.4
+    reaction_time_s: float = 0.33
     company_radius_m: float = 2.0
     company_min_speed_mps: float = 0.25
     forward_distance: bool = True

@@ -52,7 +52,12 @@ class MarkerDetectorParams:
     Attributes:
         detector: ``"aruco"`` or ``"correlation"``.
         measurement: ``"exact"`` (PnP + atan) or ``"thesis"`` (eqs. 3.5-3.8).
-        rate_hz: detection rate [Hz] (each event renders one frame); usually the camera's.
+        rate_hz: detection rate [Hz] (each event renders one frame); the camera's, the
+            tracker's and the follow law's too. 20 (thesis: not given; it was 10): the
+            tracker sees a stop ~0.1 s sooner, so the braking cap's ``reaction_time_s``
+            is 0.1 s shorter and the robot follows closer (10 variants: empty 1.066 ->
+            1.013 m, RMSE 0.112 -> 0.082 m; person_stops 1.175 -> 1.112 m, closest
+            0.870 -> 0.855 m at tau 0.3). A run takes ~1.5x as long (the render).
         offset_s: time of the first detection [s].
         max_range_m: detections further than this are rejected [m].
         marker: the target marker (dictionary + id, or template picture; size).
@@ -63,7 +68,7 @@ class MarkerDetectorParams:
 
     detector: str = "aruco"
     measurement: str = "exact"
-    rate_hz: float = 10.0
+    rate_hz: float = 20.0
     offset_s: float = 0.0
     max_range_m: float = 20.0
     marker: MarkerSpec = field(default_factory=MarkerSpec)

@@ -54,7 +54,8 @@ class CameraParams:
         width_px: image width [px].
         height_px: image height [px].
         horizontal_fov_deg: horizontal field of view [deg] (square pixels: fy = fx).
-        rate_hz: frame rate [Hz] (the detector's periodic event renders a frame).
+        rate_hz: frame rate [Hz] (the detector's periodic event renders a frame; the follow
+            diagram takes the detector's, 20 Hz).
         near_clip_m: near clipping plane [m].
         far_clip_m: far clipping plane [m].
         renderer_name: name of the render engine registered with the SceneGraph.
@@ -68,7 +69,7 @@ class CameraParams:
     width_px: int = 512
     height_px: int = 512
     horizontal_fov_deg: float = 60.0
-    rate_hz: float = 10.0
+    rate_hz: float = 20.0
     near_clip_m: float = 0.05
     far_clip_m: float = 60.0
     renderer_name: str = "vtk"
