@@ -85,8 +85,12 @@ class FollowParams:
             the target's estimated speed (at least ``search_speed_mps``).
         search_arrive_m: a lost target's last position is approached to within this, then
             the robot turns on the spot.
-        braking_decel_mps2: ``a`` of the braking cap [m/s^2] (0 disables the cap). 1.5: the
-            drive's braking limit (the robot tips forward when it brakes much harder).
+        braking_decel_mps2: ``a`` of the braking cap [m/s^2] (0 disables the cap). 1.4:
+            a little under the drive's braking limit, 1.5 (the robot tips forward when it
+            brakes much harder), so the drive can follow the curve the cap plans even when
+            the estimate of her stop jumps (person_stops variant 25 at 1.32 m/s, 20 Hz:
+            the command fell faster than the drive could brake, 0.834 m at 1.5). It costs
+            ``v^2 / 2 (1/1.4 - 1/1.5)`` of distance, 0.015 m at 0.8 m/s, 0.04 m at 1.3.
         braking_margin_m: how far inside the reference distance a stop may end [m].
         target_stop_time_s: ``T``, how long the braking cap assumes the target takes to
             stop from any pace [s] (0: she may stop dead, and the robot then trails a
@@ -141,7 +145,7 @@ class FollowParams:
     search_speed_mps: float = 0.5
     coast_catch_up_mps: float = 0.0
     search_arrive_m: float = 0.5
-    braking_decel_mps2: float = 1.5
+    braking_decel_mps2: float = 1.4
     braking_margin_m: float = 0.1
     target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.33

@@ -135,8 +135,12 @@ def test_tune_finds_the_bearing_loops_critical_gain_on_a_scene(tmp_path, capfd):
     period depends on the amplitude, this loop saturating at 1.2 rad/s, and on the distance
     loop it runs beside: with the braking cap's 0.2 m margin, P_c = 0.80 s.)
     """
+    # The conditions of that measurement (README): a 10 Hz camera and a 1.2 rad/s limit; at
+    # 20 Hz the loop's delay halves and K_pc is about 30.
     data = apply_overrides(yaml.safe_load(scene_to_yaml(load_scene(SCENES / "empty.yaml"))),
-                           {"follow.controller.bearing_pid.kp": 12.0})
+                           {"follow.controller.bearing_pid.kp": 12.0,
+                            "follow.detector.rate_hz": 10.0,
+                            "follow.controller.bearing_pid.output_limit": 1.2})
     scene_path = tmp_path / "empty_kp12.yaml"
     scene_path.write_text(yaml.safe_dump(data))
     out = tmp_path / "tune" / "bearing.json"

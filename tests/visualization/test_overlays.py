@@ -18,6 +18,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from follower.conventions import TrackStatus
 from follower.runner import make_meshcat
+from follower.scene import load_scene
 from follower.visualization.overlay_geometry import (
     STATUS_RGBA,
     estimate_segments,
@@ -208,6 +209,7 @@ def test_the_run_replay_carries_the_overlays(tmp_path):
     anim = tracks(commands)
     assert "/follower/steering" in anim and "/follower/camera" in anim
     estimates = [p for p in anim if p.startswith("/follower/estimate/")]
-    assert len(estimates) == 20  # one per frame: 0.035 .. 1.935 s
+    frames = round(2.0 * load_scene(ROOT / "scenes" / "thesis_park.yaml").follow.detector.rate_hz)
+    assert len(estimates) == frames  # one per frame, from one plant step after the first
     scans = [p for p in paths if p.startswith("/follower/scan/")]
-    assert len(scans) == 20
+    assert len(scans) == 20  # the lidar's 10 Hz

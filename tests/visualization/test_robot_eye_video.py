@@ -60,14 +60,16 @@ def test_the_video_holds_the_detectors_own_frames(tmp_path, monkeypatch):
     follow = build(scene, asset_dir=Path(tempfile.mkdtemp(dir=tmp_path)), video_path=path)
     simulate(follow, duration_s=2.0)
     video = follow.diagram.GetSubsystemByName("robot_eye_video")
-    assert video.close() == 20  # frames at 0.0 .. 1.9 s; the one at 2.0 s was not detected
+    rate = scene.follow.detector.rate_hz
+    n = round(2.0 * rate)  # frames at 0, 1/rate, .. < 2 s; the one at 2.0 s was not detected
+    assert video.close() == n
     assert video.mismatches == 0  # its detection on the grab == the detector's measurement
-    assert len(seen) == 20 and all(v["video"] == v["detector"] for v in seen.values())
+    assert len(seen) == n and all(v["video"] == v["detector"] for v in seen.values())
     # The pixels differ from frame to frame (the scene moves): a hash that matched by
-    # accident would not match 20 times.
-    assert len({v["video"] for v in seen.values()}) > 10
+    # accident would not match every time.
+    assert len({v["video"] for v in seen.values()}) > n // 2
     frames, fps = read_video(path)
-    assert len(frames) == 20 and fps == pytest.approx(10.0)
+    assert len(frames) == n and fps == pytest.approx(rate)
     assert frames[0].shape == (512, 512, 3)
 
 
@@ -76,9 +78,9 @@ def test_follower_run_video_one_frame_per_camera_period(tmp_path):
     done = subprocess.run([sys.executable, "-m", "diagrams.cli", "run", str(PARK), "--duration",
                            "3", "--video", str(path), "--quiet"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert f"video: {path} (30 frames)" in done.stdout
-    frames, fps = read_video(path)
     scene = load_scene(PARK)
+    assert f"video: {path} ({round(3.0 * scene.follow.detector.rate_hz)} frames)" in done.stdout
+    frames, fps = read_video(path)
     assert len(frames) == round(3.0 * scene.follow.detector.rate_hz)
     assert fps == pytest.approx(scene.follow.detector.rate_hz)
     height, width = frames[0].shape[:2]
