@@ -100,7 +100,7 @@ class SafetyParams:
             radius plus this [m]. 0.3: the benchmark's personal space is the footprint plus
             0.45 m to a person's centre, 0.25 m to the surface of a 0.2 m body, and the
             candidates' velocities are some 0.1 m/s off (crowd, 10 variants: median
-            intrusion 0.30 s -> 0 with 0.15).
+            intrusion 0.30 s at 0.15, 0 s at 0.3).
         yield_min_speed_mps: people slower than this are left to rules 1-2 and the
             planner [m/s].
         yield_range_m: people farther than this are not considered [m].

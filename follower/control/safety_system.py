@@ -78,24 +78,20 @@ class SafetyLayer(LeafSystem):
             "safety_action", BasicVector(SCALAR_SIZE),
             lambda context, out: out.SetFromVector(self._apply(context)[2:]))
 
-    def _velocities_B(self, context, count: int) -> np.ndarray | None:
+    @staticmethod
+    def _velocities_B(moving: np.ndarray, pose: np.ndarray, count: int) -> np.ndarray | None:
         """The candidates' velocities in B's axes (None if they do not match ``people``)."""
-        moving = people_motion.unpack(self._people_motion_input.Eval(context))
-        heading = float(self._pose_estimate_input.Eval(context)[2])
-        if len(moving) != count or not np.isfinite(heading):
+        if len(moving) != count or not np.isfinite(pose[2]):
             return None
-        return moving[:, 2:4] @ rotation_2d(heading)  # R^T v, row by row
+        return moving[:, 2:4] @ rotation_2d(float(pose[2]))  # R^T v, row by row
 
-    def _people_now_B(self, context, people_B: np.ndarray) -> np.ndarray:
+    def _people_now_B(self, time_s: float, moving: np.ndarray, pose: np.ndarray,
+                      people_B: np.ndarray) -> np.ndarray:
         """The candidates where they are now, in the current B (see ``pose_estimate``)."""
-        moving = people_motion.unpack(self._people_motion_input.Eval(context))
-        pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         if len(moving) != len(people_B) or not np.all(np.isfinite(pose)) \
                 or not np.all(np.isfinite(moving[:, :2])):
             return people_B
-        period = 1.0 / self._lidar.rate_hz
-        t = context.get_time()
-        age = t - np.floor(t / period + 1e-9) * period
+        age = time_s - people_motion.scan_time(time_s, 1.0 / self._lidar.rate_hz)
         now_W = moving[:, :2] + np.nan_to_num(moving[:, 2:4]) * age
         return (now_W - pose[:2]) @ rotation_2d(float(pose[2]))  # R^T (p - o), row by row
 
@@ -103,11 +99,14 @@ class SafetyLayer(LeafSystem):
         v, omega = self._velocity_command_input.Eval(context)
         points, hit = scan_points_B(self._scan_input.Eval(context), self._angles,
                                     self._lidar.max_range_m, self._mount)
-        people_B = self._people_now_B(context, unpack(self._people_input.Eval(context))[:, :2])
+        moving = people_motion.unpack(self._people_motion_input.Eval(context))
+        pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
+        people_B = self._people_now_B(context.get_time(), moving, pose,
+                                      unpack(self._people_input.Eval(context))[:, :2])
         v, omega, rule = safe_command(
             float(v), float(omega), people_B=people_B, returns_B=points[hit],
             footprint_radius_m=self._footprint, params=self._params,
-            velocities_B=self._velocities_B(context, len(people_B)),
+            velocities_B=self._velocities_B(moving, pose, len(people_B)),
             current_speed_mps=float(self._twist_estimate_input.Eval(context)[0])
             if self._twist_estimate_input.HasValue(context) else None)
         return np.array([v, omega, float(rule)])

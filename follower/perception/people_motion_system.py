@@ -62,7 +62,7 @@ class PeopleMotion(LeafSystem):
             "people_motion", BasicVector(people_motion.PEOPLE_MOTION_SIZE), self._calc)
 
     def _scan_time(self, t: float) -> float:
-        return float(np.floor(t / self._period + 1e-9) * self._period)
+        return people_motion.scan_time(t, self._period)
 
     def _pose(self, context) -> np.ndarray:
         """The pose the current scan is placed with: latched at its roll, or (before the
