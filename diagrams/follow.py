@@ -89,7 +89,7 @@ def build(scene: Scene, *, asset_dir: Path, meshcat=None, log_period_s: float = 
     if scene.follows():
         stack = build_follower_stack(scene, geometry, station.lidar)
         stack_sys = builder.AddSystem(stack.diagram)
-        for name in ("color_image", "scan", "wheel_angles"):
+        for name in ("color_image", "scan", "scan_time", "wheel_angles"):
             builder.Connect(station_sys.GetOutputPort(f"robot.{name}"),
                             stack_sys.GetInputPort(name))
         _log_follower(out, builder, stack_sys, log_period_s)

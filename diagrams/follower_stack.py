@@ -3,21 +3,22 @@
 :func:`build_follower_stack` is the follower (SPEC §3-§5)::
 
     color_image -> MarkerDetector -> measurement -> TargetTracker -> target_estimate ----+
-    scan -> LidarPeopleDetector -> people (person candidates, B) -> PeopleMotion
+    scan -> LidarPeopleDetector -> people (person candidates, B) -> PeopleMotion (<- scan_time)
          -> people_motion (in W, with velocities) -> TargetTracker, VfhPlanner, SafetyLayer
     wheel_angles -> Odometry -> pose_estimate (to the tracker, the planner, the controller,
                                                PeopleMotion, the safety layer),
                                 twist_estimate (to the safety layer)
     scan -> VfhPlanner (<- target_estimate, people_motion) -> steering_direction, free_way,
             speed_factor
-    TargetTracker + VfhPlanner -> FollowController -> SafetyLayer (<- people, scan)
+    TargetTracker + VfhPlanner -> FollowController -> SafetyLayer (<- people, scan, scan_time)
                                                    -> velocity_command
 
 :func:`build_scripted_stack` drives a scripted (v, omega) profile (``robot.drive`` scenes and
 the leader robot), with odometry when it is the robot's. Both are named Diagrams.
 
 Ports of the follower stack (layouts of :mod:`follower.conventions`): inputs
-``color_image`` (``ImageRgba8U``), ``scan`` (ranges [m]), ``wheel_angles`` ([rad, rad]);
+``color_image`` (``ImageRgba8U``), ``scan`` (ranges [m]), ``scan_time`` ([s], the scan's
+stamp), ``wheel_angles`` ([rad, rad]);
 outputs ``velocity_command`` ([m/s, rad/s], after the safety layer), ``follow_command``
 (the follow law's, before it), ``safety_action`` ([rule]), ``pose_estimate`` ([m, m, rad] in W),
 ``measurement`` ([valid, m, rad, s]), the detection's ``corners`` ([px] x 8),
@@ -158,6 +159,7 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     motion = builder.AddNamedSystem("people_motion", PeopleMotion(
         lidar, scene.follow.lidar_people.motion_window_s, offset_s=params.planner_offset_s))
     builder.Connect(people.GetOutputPort("people"), motion.GetInputPort("people"))
+    builder.ExportInput(motion.GetInputPort("scan_time"), "scan_time")
     builder.Connect(pose, motion.GetInputPort("pose_estimate"))
     builder.Connect(motion.GetOutputPort("people_motion"), tracker.GetInputPort("people_motion"))
     builder.Connect(motion.GetOutputPort("people_motion"), planner.GetInputPort("people_motion"))
@@ -190,6 +192,7 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.Connect(odometry.GetOutputPort("twist_estimate"),
                     safety.GetInputPort("twist_estimate"))
     builder.ConnectInput("scan", safety.GetInputPort("scan"))
+    builder.ConnectInput("scan_time", safety.GetInputPort("scan_time"))
     builder.ExportOutput(safety.GetOutputPort("velocity_command"), "velocity_command")
     builder.ExportOutput(controller.GetOutputPort("velocity_command"), "follow_command")
     builder.ExportOutput(safety.GetOutputPort("safety_action"), "safety_action")

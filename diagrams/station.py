@@ -21,6 +21,7 @@ Ports (layouts of :mod:`follower.conventions`):
 * ``robot.color_image``: the mast camera's ``ImageRgba8U`` (rendered when evaluated), with
   ``faults.image_noise_sigma`` of seeded Gaussian noise when that is set.
 * ``robot.scan``: the lidar's ranges [m], one per beam (``follow.lidar``).
+* ``robot.scan_time``: ``[t_s]``, when that scan was taken (the lidar's stamp).
 * ``robot.wheel_angles``: ``[left_rad, right_rad]``, the wheel encoders.
 
 Sensor faults (``faults:``, :mod:`follower.sensors.faults`) sit between a sensor and its
@@ -193,6 +194,7 @@ def build_station(scene: Scene, *, asset_dir: Path) -> Station:
         builder.Connect(scan, lidar_faults.GetInputPort("scan"))
         scan = lidar_faults.GetOutputPort("scan")
     builder.ExportOutput(scan, "robot.scan")
+    builder.ExportOutput(lidar.GetOutputPort("scan_time"), "robot.scan_time")
 
     truth_bodies = _add_ground_truth(builder, world)
     clearance = _add_clearance(builder, world)

@@ -20,6 +20,7 @@ class SafetyLayer(LeafSystem):
         - velocity_command
         - people
         - scan
+        - scan_time
         - people_motion
         - pose_estimate
         - twist_estimate (optional)
@@ -32,11 +33,13 @@ class SafetyLayer(LeafSystem):
     * ``velocity_command`` (input): ``[v_mps, omega_radps]`` from the follow law.
     * ``people``: the lidar's person candidates in B (``[count, x_m, y_m, width_m, ...]``).
     * ``scan``: the lidar's ranges [m] (for the rear check before backing off).
+    * ``scan_time``: ``[t_s]``, when that scan was taken (the lidar's stamp): its age.
     * ``people_motion``: the same candidates in W with their velocities
       (:class:`~follower.perception.people_motion_system.PeopleMotion`).
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W (odometry), to turn the
       velocities into B's axes, and to place the candidates where they are *now*: the scan
-      is up to a lidar period old, and the robot has moved since (0.15 m at 1.5 m/s), and
+      is up to a lidar period old (the plant's step at a scan's own time still gets the scan
+      before: a full period), and the robot has moved since (0.15 m at 1.5 m/s), and
       so have they. Each candidate's W position is moved on along its velocity (if known)
       by the scan's age and put into the current B; without ``people_motion`` (or if it
       does not match ``people``), the scan's B positions as they are.
@@ -65,6 +68,7 @@ class SafetyLayer(LeafSystem):
             "velocity_command", BasicVector(VELOCITY_COMMAND_SIZE))
         self._people_input = self.DeclareVectorInputPort("people", BasicVector(PEOPLE_SIZE))
         self._scan_input = self.DeclareVectorInputPort("scan", lidar.num_beams)
+        self._scan_time_input = self.DeclareVectorInputPort("scan_time", BasicVector(1))
         self._people_motion_input = self.DeclareVectorInputPort(
             "people_motion", BasicVector(people_motion.PEOPLE_MOTION_SIZE))
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate",
@@ -85,13 +89,15 @@ class SafetyLayer(LeafSystem):
             return None
         return moving[:, 2:4] @ rotation_2d(float(pose[2]))  # R^T v, row by row
 
-    def _people_now_B(self, time_s: float, moving: np.ndarray, pose: np.ndarray,
+    @staticmethod
+    def _people_now_B(age_s: float, moving: np.ndarray, pose: np.ndarray,
                       people_B: np.ndarray) -> np.ndarray:
-        """The candidates where they are now, in the current B (see ``pose_estimate``)."""
+        """The candidates where they are now, ``age_s`` after the scan, in the current B
+        (see ``pose_estimate``)."""
         if len(moving) != len(people_B) or not np.all(np.isfinite(pose)) \
-                or not np.all(np.isfinite(moving[:, :2])):
+                or not np.all(np.isfinite(moving[:, :2])) or not np.isfinite(age_s):
             return people_B
-        age = time_s - people_motion.scan_time(time_s, 1.0 / self._lidar.rate_hz)
+        age = max(age_s, 0.0)
         now_W = moving[:, :2] + np.nan_to_num(moving[:, 2:4]) * age
         return (now_W - pose[:2]) @ rotation_2d(float(pose[2]))  # R^T (p - o), row by row
 
@@ -101,7 +107,8 @@ class SafetyLayer(LeafSystem):
                                     self._lidar.max_range_m, self._mount)
         moving = people_motion.unpack(self._people_motion_input.Eval(context))
         pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
-        people_B = self._people_now_B(context.get_time(), moving, pose,
+        age = context.get_time() - float(self._scan_time_input.Eval(context)[0])
+        people_B = self._people_now_B(age, moving, pose,
                                       unpack(self._people_input.Eval(context))[:, :2])
         v, omega, rule = safe_command(
             float(v), float(omega), people_B=people_B, returns_B=points[hit],

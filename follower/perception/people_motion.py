@@ -94,12 +94,6 @@ def motion(snapshots, time_s: float, people_W, window_s: float) -> np.ndarray:
     return np.c_[people_W, v]
 
 
-def scan_time(time_s: float, period_s: float) -> float:
-    """The time [s] of the last scan at ``time_s``: the lidar scans at multiples of its
-    period (a hair of slack, so round-off in periodic times does not decide)."""
-    return float(math.floor(time_s / period_s + 1e-9) * period_s)
-
-
 def pack(motion_W) -> np.ndarray:
     """The port vector (:data:`PEOPLE_MOTION_SIZE`) of (N, 4) ``[x, y, vx, vy]``."""
     return pack_rows(motion_W, MOTION_FIELDS)

@@ -17,6 +17,7 @@ class PeopleMotion(LeafSystem):
         name: PeopleMotion
         input_ports:
         - people
+        - scan_time
         - pose_estimate
         output_ports:
         - people_motion
@@ -24,6 +25,12 @@ class PeopleMotion(LeafSystem):
     Ports:
 
     * ``people``: the detector's candidates in B (``[count, x_m, y_m, width_m, ...]``).
+    * ``scan_time``: ``[t_s]``, when the scan they were found in was taken (the lidar's
+      stamp, :class:`~follower.sensors.lidar_system.Lidar2d`): the snapshots and the
+      velocities are timed by it. The clock would not do: at a scan's own time a reader
+      evaluated before the lidar's update (the plant's step, through the safety layer) still
+      gets the scan before, and timing that by the clock gave its velocities a window a
+      period too long and placed it with the pose of the moment (crowd variant 33).
     * ``pose_estimate``: ``[x_m, y_m, heading_rad]`` of B in W (odometry).
     * ``people_motion``: ``[count, x_m, y_m, vx_mps, vy_mps, ...]`` in W, the candidates in
       the order of ``people`` (:mod:`follower.perception.people_motion`; NaN velocity:
@@ -31,18 +38,17 @@ class PeopleMotion(LeafSystem):
       first roll after a scan).
 
     State: the two snapshots of :mod:`follower.perception.people_motion`, rolled once a scan
-    (``offset_s`` after it) and stamped with the scan's time (the lidar scans at multiples
-    of its period); and the pose the scan was placed in W with, ``[scan_time_s, x_m, y_m,
-    heading_rad]``, latched at the roll. Between scans the ``people`` input holds the last
-    scan's candidates in B *as the robot stood then*: placing them with the pose of the
-    moment would carry them along with the robot (1.5 m/s, 0.1 s after the scan: 0.15 m,
-    and 0.5 m/s of velocity over a 0.3 s window; crowd variant 33), so the output uses the
-    latched pose.
+    (``offset_s`` after it) and stamped with ``scan_time``; and the pose the scan was placed
+    in W with, ``[scan_time_s, x_m, y_m, heading_rad]``, latched at the roll. Between scans
+    the ``people`` input holds the last scan's candidates in B *as the robot stood then*:
+    placing them with the pose of the moment would carry them along with the robot (1.5 m/s,
+    0.1 s after the scan: 0.15 m, and 0.5 m/s of velocity over a 0.3 s window; crowd
+    variant 33), so the output uses the latched pose.
 
     Args:
         lidar: the lidar's parameters (its rate).
         window_s: the snapshots' spacing [s].
-        offset_s: when, after each scan, the snapshots roll [s].
+        offset_s: when, after each scan, the snapshots roll [s] (less than a lidar period).
     """
 
     def __init__(self, lidar: LidarParams, window_s: float = 0.3, offset_s: float = 0.0):
@@ -52,6 +58,7 @@ class PeopleMotion(LeafSystem):
         self._period = 1.0 / lidar.rate_hz
         self._window = float(window_s)
         self._people_input = self.DeclareVectorInputPort("people", BasicVector(PEOPLE_SIZE))
+        self._scan_time_input = self.DeclareVectorInputPort("scan_time", BasicVector(1))
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate",
                                                                 BasicVector(POSE_SIZE))
         self._snapshots_index = self.DeclareDiscreteState(people_motion.empty_snapshots())
@@ -61,14 +68,14 @@ class PeopleMotion(LeafSystem):
         self._people_motion_output = self.DeclareVectorOutputPort(
             "people_motion", BasicVector(people_motion.PEOPLE_MOTION_SIZE), self._calc)
 
-    def _scan_time(self, t: float) -> float:
-        return people_motion.scan_time(t, self._period)
+    def _scan_time(self, context) -> float:
+        return float(self._scan_time_input.Eval(context)[0])
 
     def _pose(self, context) -> np.ndarray:
         """The pose the current scan is placed with: latched at its roll, or (before the
         roll, ``offset_s`` after the scan) the pose estimate of the moment."""
         latched = context.get_discrete_state(self._scan_pose_index).value()
-        if abs(latched[0] - self._scan_time(context.get_time())) < 1e-9:
+        if abs(latched[0] - self._scan_time(context)) < 1e-9:
             return np.asarray(latched[1:], dtype=float)
         return np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
 
@@ -80,7 +87,7 @@ class PeopleMotion(LeafSystem):
 
     def _update(self, context, discrete_state):
         snapshots = context.get_discrete_state(self._snapshots_index).value()
-        scan_time = self._scan_time(context.get_time())
+        scan_time = self._scan_time(context)
         pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         discrete_state.get_mutable_vector(self._snapshots_index).SetFromVector(
             people_motion.roll(snapshots, scan_time, self._people_W(context, pose),
@@ -91,5 +98,5 @@ class PeopleMotion(LeafSystem):
     def _calc(self, context, output: BasicVector) -> None:
         snapshots = context.get_discrete_state(self._snapshots_index).value()
         output.SetFromVector(people_motion.pack(people_motion.motion(
-            snapshots, self._scan_time(context.get_time()),
+            snapshots, self._scan_time(context),
             self._people_W(context, self._pose(context)), self._window)))

@@ -17,7 +17,7 @@ from pydrake.geometry import (
     Sphere,
 )
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from follower.sensors.lidar import (
     LidarParams,
@@ -65,6 +65,7 @@ class Lidar2d(LeafSystem):
         output_ports:
         - scan
         - hit_geometry
+        - scan_time
 
     Ports:
 
@@ -74,6 +75,12 @@ class Lidar2d(LeafSystem):
       +x_L); ``max_range_m`` for a beam without a return.
     * ``hit_geometry``: ``params.num_beams`` values, the hit GeometryId's value
       (``GeometryId.get_value()``) as a float per beam, -1 for none.
+    * ``scan_time``: ``[t_s]``, the time the scan in ``scan`` was taken (``k / rate_hz``
+      for scan ``k``; -inf before the first). A consumer evaluated at a scan's own time
+      may run before the scan's update (all discrete updates at one time read the state
+      before any of them, and the plant's reads the commands computed from it): ``scan``
+      then still holds the scan before, and so does this stamp. Stamp the data with it,
+      never with the clock (``floor(t * rate_hz) / rate_hz`` is a scan too new there).
 
     At construction, every geometry with the proximity role in ``scene_graph`` (boxes,
     cylinders, spheres, capsules, ellipsoids; meshes as their oriented bounding boxes;
@@ -163,6 +170,9 @@ class Lidar2d(LeafSystem):
         self._scan_output = self.DeclareStateOutputPort("scan", self._ranges_index)
         self._hit_geometry_output = self.DeclareStateOutputPort("hit_geometry",
                                                                 self._hits_index)
+        self._scan_time_output = self.DeclareVectorOutputPort(
+            "scan_time", BasicVector(1), self._calc_scan_time,
+            prerequisites_of_calc={self.discrete_state_ticket(self._count_index)})
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=1.0 / self._params.rate_hz, offset_sec=0.0, update=self._update)
 
@@ -190,6 +200,10 @@ class Lidar2d(LeafSystem):
         X_WL = query_object.GetPoseInWorld(self._mount_frame_id).GetAsMatrix4() @ self._X_BL
         ranges, hit = cast_scan(self._caster, X_WL, poses, self._params, self._angles)
         return ranges, self._id_values[hit]
+
+    def _calc_scan_time(self, context, output: BasicVector) -> None:
+        count = context.get_discrete_state(self._count_index).GetAtIndex(0)
+        output.SetAtIndex(0, (count - 1.0) / self._params.rate_hz if count >= 1.0 else -np.inf)
 
     def _update(self, context, discrete_state):
         query_object = self._query_object_input.Eval(context)

@@ -29,6 +29,7 @@ def evaluate(command, points_B, velocities_W, pose=(0.0, 0.0, 0.0), twist=None):
         dut.GetInputPort("twist_estimate").FixValue(context, list(twist))
     dut.GetInputPort("velocity_command").FixValue(context, list(command))
     dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
+    dut.GetInputPort("scan_time").FixValue(context, [0.0])
     dut.GetInputPort("pose_estimate").FixValue(context, list(pose))
     dut.GetInputPort("people").FixValue(context, people(*points_B))
     R = rotation_2d(pose[2])
@@ -71,6 +72,7 @@ def test_someone_crossing_ahead_is_yielded_to():
     context = dut.CreateDefaultContext()
     dut.GetInputPort("velocity_command").FixValue(context, [0.9, 0.0])
     dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
+    dut.GetInputPort("scan_time").FixValue(context, [0.0])
     dut.GetInputPort("pose_estimate").FixValue(context, [0.0, 0.0, 0.0])
     dut.GetInputPort("people").FixValue(context, people((1.4, 1.4)))
     dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(np.zeros((0, 4))))
@@ -91,22 +93,29 @@ def test_yielding_starts_from_the_odometry_speed():
     assert slow[0] != fast[0]
 
 
-def test_people_are_placed_where_they_are_now_not_where_the_scan_saw_them():
-    """0.05 s after the scan the robot has moved 0.075 m on (odometry) and a walker 0.05 m
-    (her velocity): the law sees her in the current B, 0.025 m nearer than the scan did."""
+@pytest.mark.parametrize("time_s, scan_time_s", [
+    (0.05, 0.0), (0.15, 0.1),
+    # At a scan's own time, before the lidar's update: the scan before, a full period old.
+    (0.2, 0.1)])
+def test_people_are_placed_where_they_are_now_not_where_the_scan_saw_them(time_s, scan_time_s):
+    """``age`` after the scan (its stamp, not the clock) the robot has moved 1.5 age on
+    (odometry) and a walker 1.0 age (her velocity): the law sees her in the current B,
+    0.5 age nearer than the scan did."""
+    age = time_s - scan_time_s
     dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
     context = dut.CreateDefaultContext()
-    context.SetTime(0.05)
+    context.SetTime(time_s)
     dut.GetInputPort("velocity_command").FixValue(context, [1.5, 0.0])
     dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
-    dut.GetInputPort("pose_estimate").FixValue(context, [0.075, 0.0, 0.0])
+    dut.GetInputPort("scan_time").FixValue(context, [scan_time_s])
+    dut.GetInputPort("pose_estimate").FixValue(context, [1.5 * age, 0.0, 0.0])
     dut.GetInputPort("people").FixValue(context, people((1.2, 0.05)))  # B at the scan
     dut.GetInputPort("people_motion").FixValue(context,
                                                people_motion.pack([[1.2, 0.05, 1.0, 0.0]]))
     v, _ = dut.GetOutputPort("velocity_command").Eval(context)
-    expected = safe_command(1.5, 0.0, people_B=[[1.175, 0.05]], returns_B=np.zeros((0, 2)),
-                            footprint_radius_m=FOOT, params=SafetyParams(),
-                            velocities_B=[[1.0, 0.0]])
+    expected = safe_command(1.5, 0.0, people_B=[[1.2 - 0.5 * age, 0.05]],
+                            returns_B=np.zeros((0, 2)), footprint_radius_m=FOOT,
+                            params=SafetyParams(), velocities_B=[[1.0, 0.0]])
     stale = safe_command(1.5, 0.0, people_B=[[1.2, 0.05]], returns_B=np.zeros((0, 2)),
                          footprint_radius_m=FOOT, params=SafetyParams(),
                          velocities_B=[[1.0, 0.0]])

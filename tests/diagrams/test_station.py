@@ -32,9 +32,9 @@ def test_the_station_exports_the_robot_s_sensors_actuation_and_ground_truth(park
     assert station.diagram.get_name() == "station"
     assert port_names(station.diagram, "in") == {"robot.velocity_command"}
     outputs = port_names(station.diagram, "out")
-    assert {"robot.color_image", "robot.scan", "robot.wheel_angles", "robot.applied_velocity",
-            "robot.clearance", "query_object", "robot.pose_true", "target.marker.pose_true",
-            "person.alice.pose_true", "person.bob.pose_true"} <= outputs
+    assert {"robot.color_image", "robot.scan", "robot.scan_time", "robot.wheel_angles",
+            "robot.applied_velocity", "robot.clearance", "query_object", "robot.pose_true",
+            "target.marker.pose_true", "person.alice.pose_true", "person.bob.pose_true"} <= outputs
     assert station.diagram.GetOutputPort("robot.scan").size() == station.lidar.num_beams
     assert station.lidar.seed == scene.seed  # derived, not from the scene's lidar block
 
@@ -44,7 +44,8 @@ def test_the_follower_stack_is_a_diagram_with_the_stage_ports(park):
     station = build_station(scene, asset_dir=assets)
     stack = build_follower_stack(scene, station.geometry, station.lidar)
     assert stack.diagram.get_name() == "follower"
-    assert port_names(stack.diagram, "in") == {"color_image", "scan", "wheel_angles"}
+    assert port_names(stack.diagram, "in") == {"color_image", "scan", "scan_time",
+                                               "wheel_angles"}
     assert {"velocity_command", "pose_estimate", "measurement", "target_estimate",
             "track_status", "target_distance_bearing", "steering", "people",
             "update_source"} <= port_names(stack.diagram, "out")

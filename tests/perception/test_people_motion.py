@@ -68,6 +68,7 @@ def test_the_system_places_candidates_in_w_and_measures_them_over_the_ground():
         dut.GetInputPort("people").FixValue(context, people_B((person_W - robot) @ rotation,
                                                               (pillar_W - robot) @ rotation))
         dut.GetInputPort("pose_estimate").FixValue(context, [*robot, h])
+        dut.GetInputPort("scan_time").FixValue(context, [t])
         simulator.AdvanceTo(t + 0.02 + 1e-6)
     m = pm.unpack(dut.GetOutputPort("people_motion").Eval(context))
     np.testing.assert_allclose(m[:, :2], [person_W, pillar_W], atol=1e-9)
@@ -88,10 +89,13 @@ def test_between_scans_the_candidates_stay_where_the_scan_saw_them():
         t_scan = 0.1 * k
         robot = np.array([1.5 * t_scan, 0.0])
         dut.GetInputPort("people").FixValue(context, people_B(pillar_W - robot))
-        for step in range(1, 10):  # the roll at t_scan + 0.01 latches the pose then
+        dut.GetInputPort("scan_time").FixValue(context, [t_scan])
+        # The roll at t_scan + 0.01 latches the pose then; step 10 is the next scan's own
+        # time, before the lidar's update: the input is still this scan, and so is its stamp.
+        for step in range(1, 11):
             t = t_scan + 0.01 * step
             dut.GetInputPort("pose_estimate").FixValue(context, [1.5 * t, 0.0, 0.0])
-            simulator.AdvanceTo(t + 1e-6)
+            simulator.AdvanceTo(t + 1e-6 if step < 10 else round(t, 9))
             m = pm.unpack(dut.GetOutputPort("people_motion").Eval(context))
             np.testing.assert_allclose(m[0, :2], pillar_W + [0.015, 0.0], atol=1e-9)
             if k >= 3:

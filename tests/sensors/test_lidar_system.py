@@ -175,6 +175,9 @@ def test_periodic_scans_are_seeded_noisy_and_reproducible():
         count = dut_context.get_discrete_state(2).GetAtIndex(0)
         # Events at 0, 0.05, ..., 0.25 (the one at 0.3 is due in the next step) -> 6 scans.
         assert count == 6
+        # The stamp is the scan's own time, not the clock's: at 0.3 it is still 0.25.
+        assert world["dut"].GetOutputPort("scan_time").Eval(dut_context)[0] == \
+            pytest.approx(0.25, abs=1e-12)
         runs.append(world["dut"].GetOutputPort("scan").Eval(dut_context))
         exact, hits = scan_now(world, simulator.get_mutable_context())
     np.testing.assert_array_equal(runs[0], runs[1])
@@ -197,7 +200,8 @@ def test_ports_and_initial_state():
     world = build(LidarParams(num_beams=12))
     dut = world["dut"]
     context = dut.CreateDefaultContext()
-    assert dut.num_input_ports() == 1 and dut.num_output_ports() == 2
+    assert dut.num_input_ports() == 1 and dut.num_output_ports() == 3
+    assert dut.GetOutputPort("scan_time").Eval(context)[0] == -np.inf  # no scan yet
     np.testing.assert_array_equal(dut.GetOutputPort("scan").Eval(context), np.full(12, 10.0))
     np.testing.assert_array_equal(dut.GetOutputPort("hit_geometry").Eval(context),
                                   np.full(12, -1.0))
