@@ -42,7 +42,9 @@ and the raw returns behind the robot:
    behind; else, if the rear corridor is free (as for rule 2), the fastest backing speed
    down to ``-max_reverse_mps`` with no meeting: it lets them pass in front; else the one of
    all these speeds with the largest closest approach (standing still waits for someone
-   walking into the robot's side: crowd variant 5, gus).
+   walking into the robot's side: crowd variant 5, gus). A speed at which the robot passes
+   in front of a walker (they pass behind the base) needs ``yield_front_margin_m`` more
+   gap, and its gap counts that much less in the last choice.
 
 4. **Nothing behind when backing.** A command to back up (the follow law backs off to the
    reference when it ended too close) is cut to 0 unless the rear corridor is free of
@@ -107,6 +109,11 @@ class SafetyParams:
         yield_speed_steps: how many speeds from the command down to 0 rule 3 tries.
         yield_boost_mps: how much faster than the command rule 3 may go when no slower
             speed avoids a meeting [m/s] (0: never faster).
+        yield_front_margin_m: passing in front of a walker (at the closest approach they
+            are behind the base) must clear by this much more [m]: whether the robot is
+            past in time rests on its acceleration and on their velocity's error (crowd
+            variant 33: rule 3 sped up to pass in front of gus with 0.01 m to spare, where
+            stopping left him 0.1 m less, and he walked into the robot's side).
         obstacle_horizon_m: rule 5 looks this far along the arc [m] (0: rule 5 off).
         obstacle_margin_m: rule 5's band is the footprint radius plus this [m].
         obstacle_stop_m: rule 5 stops this far along the arc before touching [m].
@@ -130,6 +137,7 @@ class SafetyParams:
     yield_range_m: float = 4.0
     yield_speed_steps: int = 11
     yield_boost_mps: float = 0.6
+    yield_front_margin_m: float = 0.0
     obstacle_horizon_m: float = 2.0
     obstacle_margin_m: float = 0.02
     obstacle_stop_m: float = 0.05
@@ -141,6 +149,7 @@ class SafetyParams:
                      "max_reverse_mps", "rear_clearance_m", "give_way_approach_mps",
                      "turn_clearance_m", "yield_horizon_s", "yield_clearance_m",
                      "yield_min_speed_mps", "yield_range_m", "yield_boost_mps",
+                     "yield_front_margin_m",
                      "obstacle_horizon_m", "obstacle_margin_m", "obstacle_stop_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 100.0):
@@ -174,30 +183,43 @@ def nearest_ahead(people_B, half_width_m: float, footprint_radius_m: float = 0.0
     return float(np.min(np.hypot(ahead[:, 0], ahead[:, 1]))) if len(ahead) else math.inf
 
 
-def closest_gap(person_B, velocity_B, speed_mps: float, horizon_s: float,
-                from_speed_mps: float | None = None, decel_mps2: float = math.inf) -> float:
-    """The smallest distance [m] between the base and the person (both moving straight:
-    the robot on at ``speed_mps``, the person at ``velocity_B``) within ``horizon_s``
-    (closed form: the closest approach of a straight relative motion). With
-    ``from_speed_mps`` (the robot's speed now) the robot first changes speed to
-    ``speed_mps`` at ``decel_mps2`` (sampled every 0.02 s): a fast robot cannot stop where
-    it stands, a slow one is late."""
+def closest_approach(person_B, velocity_B, speed_mps: float, horizon_s: float,
+                     from_speed_mps: float | None = None, decel_mps2: float = math.inf
+                     ) -> tuple[float, float]:
+    """``(gap, along)``: the smallest distance [m] between the base and the person (both
+    moving straight: the robot on at ``speed_mps``, the person at ``velocity_B``) within
+    ``horizon_s`` (closed form: the closest approach of a straight relative motion), and
+    where the person is then along the robot's heading (``x`` in the moving B [m]: < 0, they
+    pass behind it, the robot in front of them). With ``from_speed_mps`` (the robot's speed
+    now) the robot first changes speed to ``speed_mps`` at ``decel_mps2`` (sampled every
+    0.02 s): a fast robot cannot stop where it stands, a slow one is late."""
     p = np.asarray(person_B, dtype=float)
     w = np.asarray(velocity_B, dtype=float)
-    best = math.inf
+    best, along = math.inf, math.nan
     if from_speed_mps is not None and from_speed_mps != speed_mps and decel_mps2 < math.inf:
         braking = min(abs(from_speed_mps - speed_mps) / decel_mps2, horizon_s)
         tau = np.linspace(0.0, braking, int(math.ceil(braking / 0.02)) + 1)
         x = from_speed_mps * tau \
             + 0.5 * math.copysign(decel_mps2, speed_mps - from_speed_mps) * tau**2
-        best = float(np.min(np.hypot(p[0] + w[0] * tau - x, p[1] + w[1] * tau)))
+        rel_x, rel_y = p[0] + w[0] * tau - x, p[1] + w[1] * tau
+        gaps = np.hypot(rel_x, rel_y)
+        k = int(np.argmin(gaps))
+        best, along = float(gaps[k]), float(rel_x[k])
         p = p + w * braking - np.array([x[-1], 0.0])
         horizon_s -= braking
     rel = w - np.array([speed_mps, 0.0])
     rel2 = float(rel @ rel)
     tau = 0.0 if rel2 < 1e-12 else min(max(-float(p @ rel) / rel2, 0.0), horizon_s)
     closest = p + rel * tau
-    return min(best, float(np.hypot(closest[0], closest[1])))
+    gap = float(np.hypot(closest[0], closest[1]))
+    return (gap, float(closest[0])) if gap < best else (best, along)
+
+
+def closest_gap(person_B, velocity_B, speed_mps: float, horizon_s: float,
+                from_speed_mps: float | None = None, decel_mps2: float = math.inf) -> float:
+    """The gap of :func:`closest_approach` [m]."""
+    return closest_approach(person_B, velocity_B, speed_mps, horizon_s, from_speed_mps,
+                            decel_mps2)[0]
 
 
 def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
@@ -219,7 +241,9 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     ``yield_boost_mps`` faster (at most ``max_speed_mps``) that does; if none, the fastest
     backing speed down to ``min_speed_mps`` (< 0 only when the rear is free) that does; and
     if nothing avoids a meeting, the one of all these speeds that keeps the largest closest
-    gap (standing still waits for whoever walks into the robot's side)."""
+    gap (standing still waits for whoever walks into the robot's side). Passing in front of
+    a walker (they pass behind the base, :func:`closest_approach`) must clear by
+    ``yield_front_margin_m`` more, and its gap counts that much less in the last choice."""
     if current_speed_mps is None or not math.isfinite(current_speed_mps):
         current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
@@ -234,10 +258,13 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     clearance = footprint_radius_m + params.yield_clearance_m
 
     def worst_gap(u: float) -> float:
-        return min(closest_gap(p, w, u, params.yield_horizon_s,
-                               from_speed_mps=current_speed_mps,
-                               decel_mps2=params.brake_decel_mps2)
-                   for p, w in zip(people_B[walking], velocities_B[walking], strict=True))
+        worst = math.inf
+        for p, w in zip(people_B[walking], velocities_B[walking], strict=True):
+            g, along = closest_approach(p, w, u, params.yield_horizon_s,
+                                        from_speed_mps=current_speed_mps,
+                                        decel_mps2=params.brake_decel_mps2)
+            worst = min(worst, g - (params.yield_front_margin_m if along < 0.0 else 0.0))
+        return worst
 
     steps = params.yield_speed_steps
     candidates = list(np.linspace(v_mps, 0.0, steps))

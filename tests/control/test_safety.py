@@ -1,5 +1,6 @@
 """The safety layer: stops before anyone at 0.5 m whatever the command; gives way."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,6 +11,7 @@ from follower.control.safety import (
     OBSTACLE,
     REAR_BLOCKED,
     SafetyParams,
+    closest_approach,
     closest_gap,
     in_corridor,
     meets,
@@ -341,3 +343,40 @@ def test_rule_3_keeps_the_benchmarks_personal_space():
     from follower.scene_spec import PersonSpec
 
     assert P.yield_clearance_m + PersonSpec().radius_m >= INTRUSION_DISTANCE_M
+
+
+def test_closest_approach_says_who_passes_in_front():
+    """A walker crossing 2 m ahead from the left at 1 m/s: a robot at 2 m/s is past before
+    he comes (he passes behind its base, along < 0); one that stops lets him pass in
+    front (along > 0). Closed form: at rest, the approach is the person's own line."""
+    person, velocity = [2.0, 1.5], [0.0, -1.0]
+    gap, along = closest_approach(person, velocity, 0.0, 3.0)
+    assert gap == pytest.approx(2.0) and along == pytest.approx(2.0)
+    gap, along = closest_approach(person, velocity, 2.0, 3.0)
+    # Relative motion (-2, -1) from (2, 1.5): closest at tau = 1.1, at (-0.2, 0.4).
+    assert (gap, along) == pytest.approx((math.hypot(0.2, 0.4), -0.2))
+    assert closest_gap(person, velocity, 2.0, 3.0) == gap
+
+
+def test_passing_in_front_of_a_walker_must_clear_by_the_front_margin():
+    """A walker ahead-left crossing the robot's way (crowd variant 33, gus): speeding up to
+    pass in front of him clears the personal space by 0.015 m, stopping leaves him 0.566 m
+    (under the clearance, 0.6). Without a front margin the robot speeds up; with 0.15 m it
+    stops and lets him pass in front: a hair's clearance ahead of a walker rests on the
+    robot's acceleration and on his velocity's error."""
+    person, velocity = [[1.9, 1.5]], [[-0.1, -0.9]]
+    clearance = FOOT + P.yield_clearance_m
+
+    def approach(u):
+        return closest_approach(person[0], velocity[0], u, P.yield_horizon_s,
+                                from_speed_mps=1.7, decel_mps2=P.brake_decel_mps2)
+
+    fast = yield_speed(1.7, person, velocity, FOOT, P, current_speed_mps=1.7,
+                       max_speed_mps=2.3)
+    assert fast > 1.7 and approach(fast)[1] < 0.0
+    assert clearance <= approach(fast)[0] < clearance + 0.15
+    margin = dataclasses.replace(P, yield_front_margin_m=0.15)
+    stop = yield_speed(1.7, person, velocity, FOOT, margin, current_speed_mps=1.7,
+                       max_speed_mps=2.3)
+    assert stop == 0.0 and approach(stop)[1] > 0.0
+    assert FOOT < approach(stop)[0] < clearance  # no contact, less room than asked
