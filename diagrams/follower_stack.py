@@ -8,8 +8,8 @@
     wheel_angles -> Odometry -> pose_estimate (to the tracker, the planner, the controller,
                                                PeopleMotion, the safety layer),
                                 twist_estimate (to the safety layer)
-    scan -> VfhPlanner (<- target_estimate, people_motion) -> steering_direction, free_way,
-            speed_factor
+    scan -> VfhPlanner (<- target_estimate, track_status, people_motion) -> steering_direction,
+            free_way, speed_factor
     TargetTracker + VfhPlanner -> FollowController -> SafetyLayer (<- people, scan, scan_time)
                                                    -> velocity_command
 
@@ -165,6 +165,7 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     builder.Connect(motion.GetOutputPort("people_motion"), planner.GetInputPort("people_motion"))
     builder.Connect(tracker.GetOutputPort("target_estimate"),
                     planner.GetInputPort("target_estimate"))
+    builder.Connect(tracker.GetOutputPort("track_status"), planner.GetInputPort("track_status"))
     builder.Connect(pose, planner.GetInputPort("pose_estimate"))
 
     controller = builder.AddNamedSystem("follow_controller", FollowController(params.controller))

@@ -112,8 +112,11 @@ class TrackerParams:
         lidar_merge_gap_m: two candidates within ``lidar_ambiguity_radius_m`` of the
             prediction and this close to each other [m] may merge into one cluster (a
             passer-by walking through her place, park variant 3), whose centre may be
-            either's (or into one too wide for a person: none). 0: no merges. 0.7: two
-            bodies touch at ~0.5 m, and close in by up to 0.2 m a scan.
+            either's (or into one too wide for a person: none), or one may hide the other
+            from the lidar. 0: no merges. 1.6, twice ``lidar_ambiguity_radius_m``: any two
+            there (crowd variant 11: fay, 0.84 m from alice in the last scan with both,
+            then hid her; her velocity paired her with alice's earlier place, and the
+            track went off with her at 0.7, the distance at which two bodies touch).
         lidar_merge_hold_s: for this long after such a close pair [s], one candidate near
             the prediction gives no lidar update (the track coasts on its own velocity, or
             follows the marker): a merge lasts while one walks through the other (0.8 s
@@ -161,7 +164,7 @@ class TrackerParams:
     lidar_velocity_sigma_mps: float = 0.3
     lidar_continuity_m: float = 0.25
     lidar_velocity_check_m: float = 0.12
-    lidar_merge_gap_m: float = 0.7
+    lidar_merge_gap_m: float = 1.6
     lidar_merge_hold_s: float = 1.0
     marker_override_frames: int = 3
     marker_override_radius_m: float = 0.4

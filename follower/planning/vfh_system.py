@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,6 +13,8 @@ from follower.conventions import (
     POSE_SIZE,
     SCALAR_SIZE,
     TARGET_ESTIMATE_SIZE,
+    TRACK_STATUS_SIZE,
+    TrackStatus,
     rotation_2d,
     wrap_angle,
 )
@@ -40,6 +43,7 @@ class VfhPlanner(LeafSystem):
         - target_estimate
         - pose_estimate
         - people_motion (optional)
+        - track_status (optional)
         output_ports:
         - steering_direction
         - free_way
@@ -57,6 +61,11 @@ class VfhPlanner(LeafSystem):
       (:mod:`follower.perception.people_motion`); those crossing the robot's way
       (:func:`~follower.planning.crossing.crossing_people`) are left off the map. Optional:
       unconnected, the planner plans round everyone.
+    * ``track_status``: the tracker's ``[status]`` (:class:`~follower.conventions.TrackStatus`).
+      The returns near the target estimate are left off the map (``target_exclusion_radius_m``)
+      only while it is TRACKING or COASTING: a lost target's estimate is where she was, and
+      what is there now is something else (the wall she stood by), and the WAITING
+      placeholder is no one. Optional: unconnected, they are always left off.
     * ``steering_direction``: ``[theta_rad]``, the chosen direction in B, positive left.
     * ``free_way``: ``[1.0]`` if nothing is within ``robot_radius + safety`` of the straight
       way to the target, else ``[0.0]``.
@@ -109,6 +118,9 @@ class VfhPlanner(LeafSystem):
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate", POSE_SIZE)
         self._people_motion_input = self.DeclareVectorInputPort("people_motion",
                                                                 PEOPLE_MOTION_SIZE)
+        self._track_status_input = self.DeclareVectorInputPort("track_status",
+                                                               TRACK_STATUS_SIZE)
+        self._stale_params = dataclasses.replace(self._params, target_exclusion_radius_m=0.0)
 
         self._steering_index = self.DeclareDiscreteState(SCALAR_SIZE)
         self._free_way_index = self.DeclareDiscreteState([1.0])
@@ -153,7 +165,12 @@ class VfhPlanner(LeafSystem):
             crossing_W = crossing_people(unpack(self._people_motion_input.Eval(context)),
                                          pose_W[:2], self._params.crossing_speed_mps)
             crossing_B = (crossing_W - pose_W[:2]) @ rotation_2d(-heading).T
-        return vfh_step(points_B, target_B, self._params, previous_binary=binary,
+        params = self._params
+        if self._track_status_input.HasValue(context) and \
+                self._track_status_input.Eval(context)[0] not in (TrackStatus.TRACKING,
+                                                                   TrackStatus.COASTING):
+            params = self._stale_params
+        return vfh_step(points_B, target_B, params, previous_binary=binary,
                         previous_direction_rad=previous_B, crossing_B=crossing_B)
 
     def _update(self, context, discrete_state):

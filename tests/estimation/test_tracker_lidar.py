@@ -7,6 +7,7 @@ import pytest
 from follower.conventions import TrackStatus, UpdateSource
 from follower.estimation.target_geometry import world_to_measurement
 from follower.estimation.target_tracker import TrackerParams, TrackManager
+from follower.perception.people_motion import velocities
 
 DT = 0.1
 PARAMS = TrackerParams(camera_offset_m=[0.12, 0.0])
@@ -409,3 +410,39 @@ def test_two_bodies_merged_in_the_scan_give_no_lidar_update():
 
     assert worst(0.7) < 0.25
     assert worst(0.0) > 0.4
+
+
+def test_a_passer_by_who_hides_her_is_not_taken_for_her():
+    """Crowd variant 11: fay cuts diagonally through alice's place while hiding her from
+    the camera and the lidar. The last scan with both shows them 0.84 m apart; then only
+    fay's cluster is left near the prediction, and her velocity pairs her with alice's
+    earlier place (the nearest body a window before), so she seems to continue alice's last
+    lidar update. Any two candidates near the prediction, however far apart
+    (``lidar_merge_gap_m`` 1.6, twice ``lidar_ambiguity_radius_m``), make a lone one after
+    them no lidar update for ``lidar_merge_hold_s``: the track coasts on alice's velocity.
+    At 0.7 (bodies that could merge into one cluster) the track went off with fay."""
+    def alice(t):
+        return np.array([2.0 + 0.8 * t, 0.0])
+
+    def fay(t):
+        return alice(3.0) + np.array([-0.4, 0.0]) + np.array([1.2, -0.9]) * (t - 3.0)
+
+    def worst(params):
+        dut = TrackManager(params)
+        state, pose, scans, errors = dut.initial_state(), np.zeros(3), [], []
+        for k in range(int(round(5.0 / DT)) + 1):
+            t = k * DT
+            her, she = alice(t), fay(t)
+            apart = float(np.linalg.norm(her - she))
+            scans.append(np.array([her, she]) if apart > 0.75 else np.array([she]))
+            # PeopleMotion: each candidate against the nearest one a 0.3 s window before.
+            velocity = velocities(scans[-1], scans[-4], 0.3) if k >= 3 else None
+            state, _ = dut.step(state, time_s=t, pose=pose,
+                                measurement=marker(t, her, pose, seen=apart > 1.0),
+                                people_W=scans[-1], people_velocity_W=velocity)
+            errors.append(float(np.linalg.norm(state.mean[:2] - her)))
+        return max(errors)
+
+    assert PARAMS.lidar_merge_gap_m == pytest.approx(2.0 * PARAMS.lidar_ambiguity_radius_m)
+    assert worst(PARAMS) < 0.05
+    assert worst(TrackerParams(camera_offset_m=[0.12, 0.0], lidar_merge_gap_m=0.7)) > 0.5

@@ -12,7 +12,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from follower.conventions import rotation_2d
+from follower.conventions import TrackStatus, rotation_2d
 from follower.planning.vfh import VfhParams, scan_to_points, vfh_step
 from follower.planning.vfh_system import VfhPlanner
 from follower.sensors.lidar import LidarParams, Primitive, RayCaster, beam_angles, cast_scan
@@ -70,7 +70,7 @@ def step(dut, context):
 def test_ports_rate_and_initial_outputs():
     dut, context = make()
     assert [dut.get_input_port(i).get_name() for i in range(dut.num_input_ports())] == [
-        "scan", "target_estimate", "pose_estimate", "people_motion"]
+        "scan", "target_estimate", "pose_estimate", "people_motion", "track_status"]
     assert dut.GetInputPort("scan").size() == 360
     for name in ("steering_direction", "free_way", "speed_factor"):
         assert dut.GetOutputPort(name).size() == 1
@@ -214,3 +214,23 @@ def test_wired_after_a_lidar_in_a_simulation_uses_the_fresh_scan():
                                [expected.direction_rad])
     assert dut.GetOutputPort("free_way").Eval(dut_context)[0] == 0.0
     assert -0.1 + 0.3 <= 1.5 * math.tan(expected.direction_rad) <= 1.1 - 0.3
+
+
+@pytest.mark.parametrize("status, cleared", [
+    (TrackStatus.TRACKING, True), (TrackStatus.COASTING, True),
+    (TrackStatus.LOST, False), (TrackStatus.WAITING, False)])
+def test_only_a_live_track_clears_the_returns_round_its_estimate(status, cleared):
+    """The estimate stands against a wall 1.5 m ahead (her body's returns would be there):
+    while she is tracked the returns within target_exclusion_radius_m of it are hers, and the
+    way to her is free; a lost estimate (where she was) or the WAITING placeholder clears
+    nothing, and the wall is in the way (the blind-wall fault test: the search drove into
+    the wall by her last estimate)."""
+    dut, context = make(VfhParams())
+    pose_W = np.array([0.0, 0.0, 0.0])
+    fix(dut, context, wall_gap_scan(pose_W, gap=(2.0, 3.0)), [1.45, -0.5], pose_W)
+    dut.GetInputPort("track_status").FixValue(context, [float(status)])
+    assert step(dut, context)[1] == (1.0 if cleared else 0.0)
+    # Unconnected: as if live (the returns are always cleared).
+    dut, context = make(VfhParams())
+    fix(dut, context, wall_gap_scan(pose_W, gap=(2.0, 3.0)), [1.45, -0.5], pose_W)
+    assert step(dut, context)[1] == 1.0
