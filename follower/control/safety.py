@@ -113,7 +113,8 @@ class SafetyParams:
             are behind the base) must clear by this much more [m]: whether the robot is
             past in time rests on its acceleration and on their velocity's error (crowd
             variant 33: rule 3 sped up to pass in front of gus with 0.01 m to spare, where
-            stopping left him 0.1 m less, and he walked into the robot's side).
+            stopping left him 0.1 m less, and he walked into the robot's side). 0.15: no
+            contact there; crowd, park and doorway, 10 variants each, the same.
         obstacle_horizon_m: rule 5 looks this far along the arc [m] (0: rule 5 off).
         obstacle_margin_m: rule 5's band is the footprint radius plus this [m].
         obstacle_stop_m: rule 5 stops this far along the arc before touching [m].
@@ -137,7 +138,7 @@ class SafetyParams:
     yield_range_m: float = 4.0
     yield_speed_steps: int = 11
     yield_boost_mps: float = 0.6
-    yield_front_margin_m: float = 0.0
+    yield_front_margin_m: float = 0.15
     obstacle_horizon_m: float = 2.0
     obstacle_margin_m: float = 0.02
     obstacle_stop_m: float = 0.05
@@ -243,7 +244,8 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     if nothing avoids a meeting, the one of all these speeds that keeps the largest closest
     gap (standing still waits for whoever walks into the robot's side). Passing in front of
     a walker (they pass behind the base, :func:`closest_approach`) must clear by
-    ``yield_front_margin_m`` more, and its gap counts that much less in the last choice."""
+    ``yield_front_margin_m`` more, and its gap counts that much less in the last choice,
+    but never less than a touch (the footprint radius): of two contacts the lighter."""
     if current_speed_mps is None or not math.isfinite(current_speed_mps):
         current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
@@ -263,7 +265,9 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
             g, along = closest_approach(p, w, u, params.yield_horizon_s,
                                         from_speed_mps=current_speed_mps,
                                         decel_mps2=params.brake_decel_mps2)
-            worst = min(worst, g - (params.yield_front_margin_m if along < 0.0 else 0.0))
+            if along < 0.0:  # passing in front: the margin, down to a touch at worst
+                g -= min(params.yield_front_margin_m, max(g - footprint_radius_m, 0.0))
+            worst = min(worst, g)
         return worst
 
     steps = params.yield_speed_steps

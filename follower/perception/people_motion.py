@@ -87,7 +87,8 @@ def motion(snapshots, time_s: float, people_W, window_s: float) -> np.ndarray:
     velocities against the older snapshot if it is one to two windows (and a scan) old."""
     people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
     older = np.asarray(snapshots, dtype=float).reshape(2, SNAPSHOT_SIZE)[0]
-    dt = time_s - older[0]
+    # Before the first scan its time is -inf (the lidar's stamp), as is the older snapshot's.
+    dt = time_s - older[0] if math.isfinite(time_s) else math.nan
     v = np.full_like(people_W, np.nan)
     if math.isfinite(dt) and window_s - 1e-9 <= dt <= 2.0 * window_s + 1e-6:
         v = velocities(people_W, snapshot_points(older), dt)

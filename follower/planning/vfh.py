@@ -72,7 +72,12 @@ class VfhParams:
         certainty_max: cap on a cell's certainty (returns counted per cell) [1].
         tau_low: lower hysteresis threshold on H_k (below: free) [1].
         tau_high: upper hysteresis threshold on H_k (above: blocked) [1].
-        s_max_sectors: s_max, valleys this wide are wide [sectors] (18 x 5 = thesis's 90 deg).
+        s_max_sectors: s_max, valleys this wide are wide [sectors]. 10 (50 deg): a wide
+            valley's candidates lie s_max / 2 = 25 deg inside its edges, which already
+            allow for the robot's radius and the safety distance. At the thesis's 90 deg
+            (18) the robot kept 45 deg off the table's enlarged edge and swung far round it
+            in the park (10 variants: mean distance 1.269 -> 1.194 m, RMSE 0.478 -> 0.373 m;
+            crowd, doorway and u_turn the same).
         mu1: cost weight of the distance to the target direction [1].
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
@@ -93,7 +98,7 @@ class VfhParams:
     certainty_max: int = 3
     tau_low: float = 40.0
     tau_high: float = 80.0
-    s_max_sectors: int = 18
+    s_max_sectors: int = 10
     mu1: float = 5.0
     mu2: float = 2.0
     mu3: float = 2.0

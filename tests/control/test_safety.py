@@ -371,12 +371,13 @@ def test_passing_in_front_of_a_walker_must_clear_by_the_front_margin():
         return closest_approach(person[0], velocity[0], u, P.yield_horizon_s,
                                 from_speed_mps=1.7, decel_mps2=P.brake_decel_mps2)
 
-    fast = yield_speed(1.7, person, velocity, FOOT, P, current_speed_mps=1.7,
-                       max_speed_mps=2.3)
+    fast = yield_speed(1.7, person, velocity, FOOT,
+                       dataclasses.replace(P, yield_front_margin_m=0.0),
+                       current_speed_mps=1.7, max_speed_mps=2.3)
     assert fast > 1.7 and approach(fast)[1] < 0.0
     assert clearance <= approach(fast)[0] < clearance + 0.15
-    margin = dataclasses.replace(P, yield_front_margin_m=0.15)
-    stop = yield_speed(1.7, person, velocity, FOOT, margin, current_speed_mps=1.7,
+    assert P.yield_front_margin_m == 0.15
+    stop = yield_speed(1.7, person, velocity, FOOT, P, current_speed_mps=1.7,
                        max_speed_mps=2.3)
     assert stop == 0.0 and approach(stop)[1] > 0.0
     assert FOOT < approach(stop)[0] < clearance  # no contact, less room than asked
