@@ -85,7 +85,13 @@ class TrackerParams:
             lidar update that step [m].
         lidar_static_min_speed_mps: a track moving at least this fast is none of the
             standing candidates (a pillar as thin as a person, someone standing): they are
-            left out of its lidar update and do not make the gate ambiguous [m/s].
+            left out of its lidar update and do not make the gate ambiguous [m/s]. 0.25
+            (``lidar_standing_speed_mps``: a track that walks is none of those that stand):
+            at 0.4, park variant 49 lost her where she slowed into the corner at (9, -6.5)
+            with carol and the tree trunk 0.7 m away (no lidar update for a second, then
+            she turned while the track coasted); 50 park variants: 49 -> 50 successes,
+            1.207 -> 1.203 m; crowd, u_turn, person_stops, doorway, empty and leader_robot
+            (10 variants each) the same.
         lidar_standing_speed_mps: a candidate slower than this stands [m/s].
         lidar_velocity_sigma_mps: a lidar update with the candidate's velocity known also
             measures the velocity, with this noise (1 sigma) [m/s]; 0: position only. The
@@ -158,7 +164,7 @@ class TrackerParams:
     max_lidar_only_s: float = 10.0
     lidar_occluder_margin_m: float = 0.35
     lidar_occluder_half_width_m: float = 0.4
-    lidar_static_min_speed_mps: float = 0.4
+    lidar_static_min_speed_mps: float = 0.25
     lidar_standing_speed_mps: float = 0.25
     lidar_velocity_gate_mps: float = 0.8
     lidar_velocity_sigma_mps: float = 0.3

@@ -446,3 +446,34 @@ def test_a_passer_by_who_hides_her_is_not_taken_for_her():
     assert PARAMS.lidar_merge_gap_m == pytest.approx(2.0 * PARAMS.lidar_ambiguity_radius_m)
     assert worst(PARAMS) < 0.05
     assert worst(TrackerParams(camera_offset_m=[0.12, 0.0], lidar_merge_gap_m=0.7)) > 0.5
+
+
+def test_slowing_into_a_corner_by_people_standing_keeps_the_lidar_update():
+    """Park variant 49: she slows to 0.33 m/s into a corner with a pillar and someone
+    standing 0.7 m from her, the marker out of sight. A track that walks (faster than
+    ``lidar_standing_speed_mps``) is none of those who stand, so her candidate still updates
+    it (``lidar_static_min_speed_mps`` 0.25). At 0.4 the slow track counted them: an
+    ambiguous gate, no lidar update, and the coasting prediction drifted 0.6 m off."""
+    def her(t):
+        return np.array([2.0 + 0.9 * min(t, 3.0) + 0.33 * min(max(t - 3.0, 0.0), 2.0)
+                         + 0.9 * max(t - 5.0, 0.0), 0.0])
+
+    standing = [np.array([5.0, 0.65]), np.array([5.1, -0.65])]
+
+    def worst(params):
+        dut = TrackManager(params)
+        state, pose, scans, errors = dut.initial_state(), np.zeros(3), [], []
+        for k in range(int(round(7.0 / DT)) + 1):
+            t = k * DT
+            scans.append(np.array([her(t), *standing]))
+            velocity = velocities(scans[-1], scans[-4], 0.3) if k >= 3 else None
+            state, _ = dut.step(state, time_s=t, pose=pose,
+                                measurement=marker(t, her(t), pose, seen=t < 2.5),
+                                people_W=scans[-1], people_velocity_W=velocity)
+            errors.append(float(np.linalg.norm(state.mean[:2] - her(t))))
+        return max(errors)
+
+    assert PARAMS.lidar_static_min_speed_mps == PARAMS.lidar_standing_speed_mps
+    assert worst(PARAMS) < 0.1
+    assert worst(TrackerParams(camera_offset_m=[0.12, 0.0],
+                               lidar_static_min_speed_mps=0.4)) > 0.4
