@@ -72,12 +72,8 @@ class VfhParams:
         certainty_max: cap on a cell's certainty (returns counted per cell) [1].
         tau_low: lower hysteresis threshold on H_k (below: free) [1].
         tau_high: upper hysteresis threshold on H_k (above: blocked) [1].
-        s_max_sectors: s_max, valleys this wide are wide [sectors]. 10 (50 deg): a wide
-            valley's candidates lie s_max / 2 = 25 deg inside its edges, which already
-            allow for the robot's radius and the safety distance. At the thesis's 90 deg
-            (18) the robot kept 45 deg off the table's enlarged edge and swung far round it
-            in the park (10 variants: mean distance 1.269 -> 1.194 m, RMSE 0.478 -> 0.373 m;
-            crowd, doorway and u_turn the same).
+        s_max_sectors: s_max, valleys this wide are wide [sectors]. 10 (50 deg; thesis 90,
+            which swung the robot far round the park's table: README, results).
         mu1: cost weight of the distance to the target direction [1].
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
