@@ -1,7 +1,8 @@
 """``SafetyLayer``: the LeafSystem around :mod:`follower.control.safety`."""
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from follower.control.safety import SafetyParams, safe_command
 from follower.conventions import POSE_SIZE, SCALAR_SIZE, VELOCITY_COMMAND_SIZE, rotation_2d
@@ -75,12 +76,26 @@ class SafetyLayer(LeafSystem):
                                                                 BasicVector(POSE_SIZE))
         self._twist_estimate_input = self.DeclareVectorInputPort("twist_estimate",
                                                                  BasicVector(2))
+        # Both outputs come from one evaluation of the rules, cached until a source
+        # (time, an input) changes.
+        self._result_cache = self.DeclareCacheEntry(
+            "safe_command", ValueProducer(
+                allocate=AbstractValue.Make(BasicVector(VELOCITY_COMMAND_SIZE + 1)).Clone,
+                calc=lambda context, value: value.get_mutable_value().SetFromVector(
+                    self._apply(context))),
+            {self.all_sources_ticket()})
         self._velocity_command_output = self.DeclareVectorOutputPort(
             "velocity_command", BasicVector(VELOCITY_COMMAND_SIZE),
-            lambda context, out: out.SetFromVector(self._apply(context)[:2]))
+            lambda context, out: out.SetFromVector(self._result(context)[:2]),
+            {self._result_cache.ticket()})
         self._safety_action_output = self.DeclareVectorOutputPort(
             "safety_action", BasicVector(SCALAR_SIZE),
-            lambda context, out: out.SetFromVector(self._apply(context)[2:]))
+            lambda context, out: out.SetFromVector(self._result(context)[2:]),
+            {self._result_cache.ticket()})
+
+    def _result(self, context) -> np.ndarray:
+        """``[v, omega, rule]`` of :meth:`_apply`, from the cache."""
+        return self._result_cache.Eval(context).get_value()
 
     @staticmethod
     def _velocities_B(moving: np.ndarray, pose: np.ndarray, count: int) -> np.ndarray | None:

@@ -121,3 +121,32 @@ def test_people_are_placed_where_they_are_now_not_where_the_scan_saw_them(time_s
                          velocities_B=[[1.0, 0.0]])
     assert v == pytest.approx(expected[0]) and expected[1:] == (0.0, BRAKING_CAP)
     assert expected[0] < stale[0]
+
+
+def test_both_outputs_come_from_one_evaluation_until_an_input_changes(monkeypatch):
+    import follower.control.safety_system as safety_system
+
+    calls = []
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return safe_command(*args, **kwargs)
+
+    monkeypatch.setattr(safety_system, "safe_command", counting)
+    dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("velocity_command").FixValue(context, [1.0, 0.2])
+    dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
+    dut.GetInputPort("scan_time").FixValue(context, [0.0])
+    dut.GetInputPort("pose_estimate").FixValue(context, [0.0, 0.0, 0.0])
+    dut.GetInputPort("people").FixValue(context, people((0.9, 0.05)))
+    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack([[0.9, 0.05, 0, 0]]))
+    first = dut.GetOutputPort("velocity_command").Eval(context).copy()
+    assert dut.GetOutputPort("safety_action").Eval(context)[0] == BRAKING_CAP
+    assert len(calls) == 1
+    dut.GetInputPort("velocity_command").FixValue(context, [0.05, 0.2])
+    second = dut.GetOutputPort("velocity_command").Eval(context)
+    assert len(calls) == 2 and second[0] == pytest.approx(0.05) and first[0] > 0.05
+    context.SetTime(0.05)  # the scan's age changes the placement: evaluated anew
+    dut.GetOutputPort("safety_action").Eval(context)
+    assert len(calls) == 3
