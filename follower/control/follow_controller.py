@@ -101,6 +101,9 @@ class FollowParams:
             not used): she stops short when someone crosses her way, and a robot that
             follows close leaves crossers no room (crowd variant 4: a passer-by walking
             into the robot's side). 0: never.
+        company_stop_decel_mps2: in company, the braking cap assumes the target stops
+            this hard [m/s^2] (her room ``v_t^2 / (2 b)``) rather than over
+            ``target_stop_time_s``; 0: she may stop dead.
         company_min_speed_mps: only someone walking at least this fast (or of unknown
             velocity) is company [m/s]: a pillar, a tree trunk or someone standing is a
             person-like lidar candidate too, but crosses nobody's way (0: every candidate).
@@ -150,6 +153,7 @@ class FollowParams:
     target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.33
     company_radius_m: float = 2.0
+    company_stop_decel_mps2: float = 0.0
     company_min_speed_mps: float = 0.25
     forward_distance: bool = True
     velocity_feedforward: bool = True
@@ -179,6 +183,7 @@ class FollowParams:
             "lead_time_s": Range(0.0, 5.0), "reaction_time_s": Range(0.0, 5.0),
             "company_radius_m": Range(0.0, 100.0),
             "company_min_speed_mps": Range(0.0, 10.0),
+            "company_stop_decel_mps2": Range(0.0, 20.0),
             "period_s": Range(1e-3, 10.0),
             "offset_s": Range(0.0, 10.0),
         })
@@ -191,7 +196,8 @@ class FollowParams:
         for name in ("max_reverse_mps", "search_omega_radps", "search_speed_mps",
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
                      "search_arrive_m", "coast_catch_up_mps", "target_stop_time_s",
-                     "reaction_time_s", "company_radius_m", "company_min_speed_mps"):
+                     "reaction_time_s", "company_radius_m", "company_min_speed_mps",
+                     "company_stop_decel_mps2"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -301,9 +307,12 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         # stop tau late, behind a target that itself needs v_t T / 2 to stop.
         a, tau = params.braking_decel_mps2, params.reaction_time_s
         room = e_d + params.braking_margin_m
-        if params.target_stop_time_s > 0 and math.isfinite(target_forward_speed_mps) \
-                and status == TrackStatus.TRACKING and not in_company:
-            room += max(0.0, target_forward_speed_mps) * params.target_stop_time_s / 2.0
+        v_t = max(0.0, target_forward_speed_mps)
+        if math.isfinite(v_t) and status == TrackStatus.TRACKING:
+            if not in_company and params.target_stop_time_s > 0:
+                room += v_t * params.target_stop_time_s / 2.0
+            elif in_company and params.company_stop_decel_mps2 > 0:
+                room += v_t * v_t / (2.0 * params.company_stop_decel_mps2)
         cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau if room > 0.0 else 0.0
         v_cap = min(v_cap, cap)
     v = min(v_cap, max(-params.max_reverse_mps, wanted))

@@ -118,6 +118,10 @@ class SafetyParams:
         obstacle_horizon_m: rule 5 looks this far along the arc [m] (0: rule 5 off).
         obstacle_margin_m: rule 5's band is the footprint radius plus this [m].
         obstacle_stop_m: rule 5 stops this far along the arc before touching [m].
+        returns_now: the scan's returns (rules 2-5's walls, furniture and rear check) are
+            placed where they are now, the robot having driven on at its odometry twist for
+            the scan's age (:func:`since_scan_B`); False: where the scan saw them, up to a
+            lidar period old (0.15 m at 1.5 m/s).
     """
 
     enabled: bool = True
@@ -142,6 +146,7 @@ class SafetyParams:
     obstacle_horizon_m: float = 2.0
     obstacle_margin_m: float = 0.02
     obstacle_stop_m: float = 0.05
+    returns_now: bool = False
 
     def validate(self) -> None:
         for name in ("min_person_distance_m", "brake_decel_mps2", "person_decel_mps2",
@@ -334,6 +339,24 @@ def obstacle_speed(v_mps: float, omega_radps: float, returns_B, footprint_radius
         if s == math.inf or (room > 0.0 and u <= math.sqrt(2.0 * a * room) - a * t_r):
             return float(u)
     return 0.0
+
+
+def since_scan_B(points_B, v_mps: float, omega_radps: float, age_s: float) -> np.ndarray:
+    """Static points seen in the scan's B, in the B of ``age_s`` later, the robot having
+    driven on at ``(v, omega)`` since (an arc: it turned by ``omega age`` and moved
+    ``(v / omega) (sin, 1 - cos)`` of that angle, straight ahead as ``omega -> 0``). A
+    non-finite or non-positive age, or a non-finite speed or rate, leaves them as they are."""
+    p = np.asarray(points_B, dtype=float).reshape(-1, 2)
+    if not (math.isfinite(age_s) and age_s > 0.0 and math.isfinite(v_mps)
+            and math.isfinite(omega_radps)):
+        return p
+    turn = omega_radps * age_s
+    if abs(turn) < 1e-9:
+        moved = np.array([v_mps * age_s, 0.0])
+    else:
+        moved = v_mps / omega_radps * np.array([math.sin(turn), 1.0 - math.cos(turn)])
+    c, s = math.cos(turn), math.sin(turn)
+    return (p - moved) @ np.array([[c, -s], [s, c]])  # R(turn)^T (p - moved), row by row
 
 
 def speed_cap(distance_m: float, params: SafetyParams, away_mps: float = 0.0) -> float:

@@ -4,7 +4,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from follower.control.safety import SafetyParams, safe_command
+from follower.control.safety import SafetyParams, safe_command, since_scan_B
 from follower.conventions import POSE_SIZE, SCALAR_SIZE, VELOCITY_COMMAND_SIZE, rotation_2d
 from follower.perception import people_motion
 from follower.perception.lidar_people import PEOPLE_SIZE, scan_points_B, unpack
@@ -44,8 +44,10 @@ class SafetyLayer(LeafSystem):
       so have they. Each candidate's W position is moved on along its velocity (if known)
       by the scan's age and put into the current B; without ``people_motion`` (or if it
       does not match ``people``), the scan's B positions as they are.
-    * ``twist_estimate``: ``[v_mps, omega_radps]`` (odometry): the speed rule 3 starts from.
-      Optional: unconnected, the command's speed.
+    * ``twist_estimate``: ``[v_mps, omega_radps]`` (odometry): the speed rule 3 starts from,
+      and (``params.returns_now``) how far the robot has driven since the scan, to place
+      the scan's returns where they are now. Optional: unconnected, the command's speed,
+      and the returns as the scan saw them.
     * ``velocity_command`` (output): ``[v_mps, omega_radps]`` after
       :func:`~follower.control.safety.safe_command` (direct feedthrough).
     * ``safety_action``: ``[rule]``, 0 none, 1 braking cap, 2 giving way, 3 yielding, 4 backing
@@ -125,10 +127,14 @@ class SafetyLayer(LeafSystem):
         age = context.get_time() - float(self._scan_time_input.Eval(context)[0])
         people_B = self._people_now_B(age, moving, pose,
                                       unpack(self._people_input.Eval(context))[:, :2])
+        returns_B, speed = points[hit], None
+        if self._twist_estimate_input.HasValue(context):
+            speed, turn_rate = (float(x) for x in self._twist_estimate_input.Eval(context))
+            if self._params.returns_now:
+                returns_B = since_scan_B(returns_B, speed, turn_rate, age)
         v, omega, rule = safe_command(
-            float(v), float(omega), people_B=people_B, returns_B=points[hit],
+            float(v), float(omega), people_B=people_B, returns_B=returns_B,
             footprint_radius_m=self._footprint, params=self._params,
             velocities_B=self._velocities_B(moving, pose, len(people_B)),
-            current_speed_mps=float(self._twist_estimate_input.Eval(context)[0])
-            if self._twist_estimate_input.HasValue(context) else None)
+            current_speed_mps=speed)
         return np.array([v, omega, float(rule)])

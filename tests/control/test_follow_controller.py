@@ -20,12 +20,12 @@ KP_B, E0_B = P.bearing_pid.kp, P.bearing_pid.dead_band
 
 
 def step(*, d=1.0, phi=0.0, status=TRACKING, steering=0.0, free_way=True, speed_factor=1.0,
-         memory=None, params=P, forward=0.0, range_m=None, speed=None):
+         memory=None, params=P, forward=0.0, range_m=None, speed=None, company=False):
     return follow_step(distance_m=d, bearing_rad=phi, status=status, steering_rad=steering,
                        free_way=free_way, speed_factor=speed_factor,
                        memory=memory if memory is not None else FollowMemory(), params=params,
                        target_forward_speed_mps=forward, range_m=range_m,
-                       target_speed_mps=speed)
+                       target_speed_mps=speed, in_company=company)
 
 
 def test_default_parameters_are_the_thesis_references():
@@ -360,6 +360,18 @@ def braking_cap(room, params=P):
     return math.sqrt((a * tau) ** 2 + 2 * a * room) - a * tau
 
 
+def stop_gap(d, u, v_t, decel_t, params=P, dt=1e-4):
+    """The gap left when the target, ``d`` ahead at ``v_t``, brakes at ``decel_t`` and the
+    robot at ``u`` brakes at ``a`` ``tau`` later (both integrated until they stand)."""
+    x_r, x_t, vr, vt = 0.0, d, u, v_t
+    for k in range(int(5.0 / dt)):
+        vt = max(0.0, vt - decel_t * dt)
+        if k * dt >= params.reaction_time_s:
+            vr = max(0.0, vr - params.braking_decel_mps2 * dt)
+        x_t, x_r = x_t + vt * dt, x_r + vr * dt
+    return x_t - x_r
+
+
 def test_the_braking_cap_does_not_wind_up_the_distance_integral():
     # A target walking faster than the braking curve allows at the reference: the cap binds
     # for a long time with a positive error; the integral must not grow meanwhile.
@@ -385,20 +397,34 @@ def test_the_braking_cap_stops_the_robot_margin_inside_the_reference():
         room = d - 1.0 + P.braking_margin_m + v_t * P.target_stop_time_s / 2
         v, _, _ = step(d=d, phi=0.0, forward=v_t)
         np.testing.assert_allclose(v, min(braking_cap(room), v_t + KP_D * (d - 1.0 - E0_D)))
-        u = braking_cap(room)  # the cap's speed, the fastest the robot may go
-        dt, x_r, x_t, vr, vt = 1e-4, 0.0, d, u, v_t
-        for k in range(int(5.0 / dt)):
-            vt = max(0.0, vt - v_t / P.target_stop_time_s * dt)
-            if k * dt >= P.reaction_time_s:
-                vr = max(0.0, vr - P.braking_decel_mps2 * dt)
-            x_t, x_r = x_t + vt * dt, x_r + vr * dt
-        np.testing.assert_allclose(x_t - x_r, 1.0 - P.braking_margin_m, atol=2e-3)
+        # At the cap's speed (the fastest the robot may go), behind her stop in T:
+        np.testing.assert_allclose(stop_gap(d, braking_cap(room), v_t, v_t / P.target_stop_time_s),
+                                   1.0 - P.braking_margin_m, atol=2e-3)
     # A target that stopped: the plain braking curve, nothing forward once inside the margin.
     assert step(d=0.9, phi=0.0, forward=0.0, params=FollowParams(max_reverse_mps=0.0))[0] \
         == pytest.approx(0.0, abs=1e-12)
     stop_dead = FollowParams(target_stop_time_s=0.0)
     np.testing.assert_allclose(step(d=1.3, phi=0.0, forward=1.0, params=stop_dead)[0],
                                braking_cap(0.3 + P.braking_margin_m))
+
+
+@pytest.mark.parametrize("b", [0.0, 3.0, 2.0])
+def test_in_company_the_cap_assumes_she_stops_at_company_stop_decel(b):
+    """In company the target's room is ``v_t^2 / (2 b)`` (0: none, she may stop dead): the
+    cap's speed then stops the robot exactly ``margin`` inside the reference behind a
+    target that brakes at ``b``; alone, her room over ``target_stop_time_s`` is larger."""
+    params = FollowParams(company_stop_decel_mps2=b)
+    for d, v_t in [(1.1, 1.3), (1.3, 0.9), (1.6, 0.6)]:
+        room = d - 1.0 + P.braking_margin_m + (v_t * v_t / (2 * b) if b else 0.0)
+        v, _, _ = step(d=d, forward=v_t, params=params, company=True)
+        np.testing.assert_allclose(v, min(braking_cap(room), v_t + KP_D * (d - 1.0 - E0_D)))
+        if b:
+            np.testing.assert_allclose(stop_gap(d, braking_cap(room), v_t, b),
+                                       1.0 - P.braking_margin_m, atol=2e-3)
+        assert v <= step(d=d, forward=v_t, params=params)[0]  # alone: more room
+        # Not tracking (coasting): no room for her stop, in company or not.
+        coast = step(d=d, forward=v_t, params=params, company=True, status=COASTING)[0]
+        assert coast <= braking_cap(d - 1.0 + P.braking_margin_m) + 1e-12
 
 
 def test_bearing_feed_forward_adds_the_line_of_sight_rate_only_while_the_way_is_free():

@@ -17,6 +17,7 @@ from follower.control.safety import (
     meets,
     nearest_ahead,
     safe_command,
+    since_scan_B,
     speed_cap,
     yield_speed,
 )
@@ -381,3 +382,32 @@ def test_passing_in_front_of_a_walker_must_clear_by_the_front_margin():
                        max_speed_mps=2.3)
     assert stop == 0.0 and approach(stop)[1] > 0.0
     assert FOOT < approach(stop)[0] < clearance  # no contact, less room than asked
+
+
+def test_since_scan_b_moves_static_points_by_the_robots_drive_since_the_scan():
+    np.testing.assert_allclose(since_scan_B([[1.0, 0.0], [0.0, 2.0]], 1.0, 0.0, 0.1),
+                               [[0.9, 0.0], [-0.1, 2.0]])
+    # Turning on the spot a quarter turn left: what was ahead is now to the right.
+    np.testing.assert_allclose(since_scan_B([[1.0, 0.0]], 0.0, math.pi / 2, 1.0),
+                               [[0.0, -1.0]], atol=1e-12)
+    for age in (0.0, -0.1, math.nan, math.inf):
+        np.testing.assert_array_equal(since_scan_B([[1.0, 0.5]], 1.0, 0.3, age), [[1.0, 0.5]])
+    np.testing.assert_array_equal(since_scan_B([[1.0, 0.5]], math.nan, 0.3, 0.1), [[1.0, 0.5]])
+
+
+@pytest.mark.parametrize("v, omega, age", [(1.2, 0.8, 0.1), (-0.3, -1.5, 0.08),
+                                           (0.9, 1e-12, 0.1), (1.5, 3.0, 0.1)])
+def test_since_scan_b_agrees_with_integrating_the_drive(v, omega, age):
+    """A point fixed in the world, seen from the pose reached by integrating the unicycle
+    in small steps (an independent reference for the closed-form arc)."""
+    x = y = h = 0.0
+    n = 20000
+    for _ in range(n):
+        x += v * math.cos(h) * age / n
+        y += v * math.sin(h) * age / n
+        h += omega * age / n
+    points = np.array([[1.0, 0.2], [-0.5, 0.7], [0.3, -1.1]])
+    rel = points - [x, y]
+    expected = np.column_stack([rel[:, 0] * math.cos(h) + rel[:, 1] * math.sin(h),
+                                -rel[:, 0] * math.sin(h) + rel[:, 1] * math.cos(h)])
+    np.testing.assert_allclose(since_scan_B(points, v, omega, age), expected, atol=1e-5)

@@ -150,3 +150,35 @@ def test_both_outputs_come_from_one_evaluation_until_an_input_changes(monkeypatc
     context.SetTime(0.05)  # the scan's age changes the placement: evaluated anew
     dut.GetOutputPort("safety_action").Eval(context)
     assert len(calls) == 3
+
+
+@pytest.mark.parametrize("returns_now", [True, False])
+def test_static_returns_are_placed_where_they_are_now(returns_now):
+    """A wall 0.9 m ahead in a scan 0.1 s old, the robot at 1 m/s since: rule 5 brakes for
+    it at 0.8 m (or at 0.9 m as the scan saw it, with ``returns_now`` False)."""
+    from follower.control.safety import OBSTACLE
+    from follower.perception.lidar_people import scan_points_B
+    from follower.sensors.lidar import beam_angles
+
+    params = SafetyParams(returns_now=returns_now)
+    dut = SafetyLayer(params, LIDAR, (0.0, 0.0, 0.0), FOOT)
+    context = dut.CreateDefaultContext()
+    context.SetTime(0.1)
+    angles = beam_angles(LIDAR)
+    scan = np.full(LIDAR.num_beams, LIDAR.max_range_m)
+    scan[int(np.argmin(np.abs(angles)))] = 0.9
+    dut.GetInputPort("velocity_command").FixValue(context, [1.0, 0.0])
+    dut.GetInputPort("twist_estimate").FixValue(context, [1.0, 0.0])
+    dut.GetInputPort("scan").FixValue(context, scan)
+    dut.GetInputPort("scan_time").FixValue(context, [0.0])
+    dut.GetInputPort("pose_estimate").FixValue(context, [0.0, 0.0, 0.0])
+    dut.GetInputPort("people").FixValue(context, people())
+    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(np.zeros((0, 4))))
+    v = float(dut.GetOutputPort("velocity_command").Eval(context)[0])
+    points, hit = scan_points_B(scan, angles, LIDAR.max_range_m, (0.0, 0.0, 0.0))
+    wall_x = 0.8 if returns_now else 0.9
+    np.testing.assert_allclose(points[hit][:, 0], 0.9)
+    expected = safe_command(1.0, 0.0, people_B=np.zeros((0, 2)), returns_B=[[wall_x, 0.0]],
+                            footprint_radius_m=FOOT, params=params,
+                            velocities_B=np.zeros((0, 2)), current_speed_mps=1.0)
+    assert expected[2] == OBSTACLE and v == pytest.approx(expected[0], abs=1e-9)
