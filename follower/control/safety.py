@@ -64,6 +64,7 @@ rule 1 with someone inside its turning circle (the footprint radius plus
 ``turn_clearance_m``: turning in place would sweep the chassis corners into them).
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -118,6 +119,13 @@ class SafetyParams:
         obstacle_horizon_m: rule 5 looks this far along the arc [m] (0: rule 5 off).
         obstacle_margin_m: rule 5's band is the footprint radius plus this [m].
         obstacle_stop_m: rule 5 stops this far along the arc before touching [m].
+        yield_veer_rad: when rule 3 slows for a walker, it may instead veer by up to this
+            [rad] (and half of it) if that keeps more headway (:func:`yield_veer`; 0: never).
+        yield_veer_gain_mps: a veer must keep at least this much more headway [m/s].
+        yield_veer_margin_m: a veer must clear everyone by this much more than
+            ``yield_clearance_m`` [m] (its turn is not instant, and the follow law turns
+            back towards the target after it).
+        yield_veer_time_s: a veer turns at ``offset / yield_veer_time_s`` [s].
         returns_now: the scan's returns (rules 2-5's walls, furniture and rear check) are
             placed where they are now, the robot having driven on at its odometry twist for
             the scan's age (:func:`since_scan_B`); False: where the scan saw them, up to a
@@ -147,6 +155,10 @@ class SafetyParams:
     obstacle_margin_m: float = 0.02
     obstacle_stop_m: float = 0.05
     returns_now: bool = False
+    yield_veer_rad: float = 0.0
+    yield_veer_gain_mps: float = 0.1
+    yield_veer_margin_m: float = 0.15
+    yield_veer_time_s: float = 0.3
 
     def validate(self) -> None:
         for name in ("min_person_distance_m", "brake_decel_mps2", "person_decel_mps2",
@@ -155,11 +167,14 @@ class SafetyParams:
                      "max_reverse_mps", "rear_clearance_m", "give_way_approach_mps",
                      "turn_clearance_m", "yield_horizon_s", "yield_clearance_m",
                      "yield_min_speed_mps", "yield_range_m", "yield_boost_mps",
-                     "yield_front_margin_m",
+                     "yield_front_margin_m", "yield_veer_rad", "yield_veer_gain_mps",
+                     "yield_veer_margin_m",
                      "obstacle_horizon_m", "obstacle_margin_m", "obstacle_stop_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 100.0):
                 raise ValueError(f"SafetyParams.{name} must be in [0, 100], got {value}")
+        if not self.yield_veer_time_s > 0.0:
+            raise ValueError("SafetyParams.yield_veer_time_s must be > 0")
         if not self.brake_decel_mps2 > 0.0:
             raise ValueError("SafetyParams.brake_decel_mps2 must be > 0")
         if not (isinstance(self.yield_speed_steps, int) and 2 <= self.yield_speed_steps <= 1000):
@@ -241,27 +256,37 @@ def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
 def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
                 params: SafetyParams, current_speed_mps: float | None = None,
                 max_speed_mps: float = math.inf, min_speed_mps: float = 0.0) -> float:
-    """Rule 3: the fastest speed in [0, v_mps] that meets nobody who walks (v_mps itself if
-    nobody walks near or the command is not forward), reached from ``current_speed_mps``
-    (default: ``v_mps``) at ``brake_decel_mps2``; if there is none, the slowest speed up to
-    ``yield_boost_mps`` faster (at most ``max_speed_mps``) that does; if none, the fastest
-    backing speed down to ``min_speed_mps`` (< 0 only when the rear is free) that does; and
-    if nothing avoids a meeting, the one of all these speeds that keeps the largest closest
-    gap (standing still waits for whoever walks into the robot's side). Passing in front of
-    a walker (they pass behind the base, :func:`closest_approach`) must clear by
+    """The speed of :func:`yield_clear` (whether it avoids everyone or not)."""
+    return yield_clear(v_mps, people_B, velocities_B, footprint_radius_m, params,
+                       current_speed_mps, max_speed_mps, min_speed_mps)[0]
+
+
+def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
+                params: SafetyParams, current_speed_mps: float | None = None,
+                max_speed_mps: float = math.inf, min_speed_mps: float = 0.0
+                ) -> tuple[float, bool]:
+    """``(speed, clear)``, clear if the speed meets nobody. Rule 3: the fastest speed in
+    [0, v_mps] that meets nobody who walks (v_mps itself if nobody walks near or the
+    command is not forward), reached from ``current_speed_mps`` (default: ``v_mps``) at
+    ``brake_decel_mps2``; if there is none, the slowest speed up to ``yield_boost_mps``
+    faster (at most ``max_speed_mps``) that does; if none, the fastest backing speed down
+    to ``min_speed_mps`` (< 0 only when the rear is free) that does; and if nothing avoids
+    a meeting, the one of all these speeds that keeps the largest closest gap (standing
+    still waits for whoever walks into the robot's side). Passing in front of a walker
+    (they pass behind the base, :func:`closest_approach`) must clear by
     ``yield_front_margin_m`` more, and its gap counts that much less in the last choice,
     but never less than a touch (the footprint radius): of two contacts the lighter."""
     if current_speed_mps is None or not math.isfinite(current_speed_mps):
         current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
-        return v_mps
+        return v_mps, True
     people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
     velocities_B = np.asarray(velocities_B, dtype=float).reshape(-1, 2)
     speed = np.hypot(velocities_B[:, 0], velocities_B[:, 1])
     gap = np.hypot(people_B[:, 0], people_B[:, 1])
     walking = (speed >= params.yield_min_speed_mps) & (gap <= params.yield_range_m)
     if not np.any(walking):
-        return v_mps
+        return v_mps, True
     clearance = footprint_radius_m + params.yield_clearance_m
 
     def worst_gap(u: float) -> float:
@@ -289,8 +314,51 @@ def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     for u in candidates:
         gaps.append(worst_gap(float(u)))
         if gaps[-1] >= clearance:
-            return float(u)
-    return float(candidates[int(np.argmax(gaps))])
+            return float(u), True
+    return float(candidates[int(np.argmax(gaps))]), False
+
+
+def yield_veer(v_mps: float, yielded_mps: float, people_B, velocities_B,
+               footprint_radius_m: float, params: SafetyParams,
+               current_speed_mps: float | None = None) -> tuple[float, float] | None:
+    """Rule 3's veer: ``(speed, heading offset [rad])`` of the heading ``yield_veer_rad``
+    (or half of it) off the current one along which the fastest speed in [0, v_mps] that
+    meets nobody by ``yield_veer_margin_m`` more (:func:`yield_clear`, the robot heading
+    that way from now) makes more headway along the current heading, ``u cos(offset)``,
+    than ``yielded_mps`` straight on by ``yield_veer_gain_mps``; None if no veer does. The
+    veer is towards the side the walkers met at ``v_mps`` come from (their velocity across
+    the heading; none if they come from both sides): a crosser is passed behind by turning
+    towards where they come from, as people do, rather than by stopping. (Turning their
+    way would only put off the meeting beyond the horizon.)"""
+    if params.yield_veer_rad <= 0.0 or v_mps <= 0.0:
+        return None
+    people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
+    velocities_B = np.asarray(velocities_B, dtype=float).reshape(-1, 2)
+    # Who makes the robot yield (met at the command's speed), and from which side they come:
+    # the veer goes behind them, towards the side they come from, for all of them alike.
+    clearance = footprint_radius_m + params.yield_clearance_m
+    speed = np.hypot(velocities_B[:, 0], velocities_B[:, 1])
+    sides = {int(np.sign(-w[1])) for p, w, walks in zip(
+        people_B, velocities_B, speed >= params.yield_min_speed_mps, strict=True)
+        if walks and np.hypot(*p) <= params.yield_range_m
+        and closest_gap(p, w, v_mps, params.yield_horizon_s, current_speed_mps,
+                        params.brake_decel_mps2) < clearance}
+    if len(sides) != 1 or 0 in sides:
+        return None
+    side = sides.pop()
+    best, best_headway = None, yielded_mps + params.yield_veer_gain_mps
+    veer_params = dataclasses.replace(
+        params, yield_clearance_m=params.yield_clearance_m + params.yield_veer_margin_m)
+    for offset in (0.5, 1.0):
+        delta = side * offset * params.yield_veer_rad
+        c, s = math.cos(delta), math.sin(delta)
+        turned = np.array([[c, -s], [s, c]])  # row vectors into the frame turned by delta
+        u, clear = yield_clear(v_mps, people_B @ turned, velocities_B @ turned,
+                               footprint_radius_m, veer_params, current_speed_mps,
+                               max_speed_mps=v_mps)
+        if clear and u * c > best_headway:
+            best, best_headway = (u, delta), u * c
+    return best
 
 
 def arc_contact_m(points_B, v_mps: float, omega_radps: float, band_m: float,
@@ -431,6 +499,13 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
         yielded = yield_speed(v_mps, people_B, velocities_B, footprint_radius_m, params,
                               current_speed_mps, max_speed_mps=rule_1_cap,
                               min_speed_mps=backing)
+        if yielded < v_mps and rule == NONE and not np.any(
+                np.hypot(people_B[:, 0], people_B[:, 1])
+                <= footprint_radius_m + params.turn_clearance_m):
+            veer = yield_veer(v_mps, yielded, people_B, velocities_B, footprint_radius_m,
+                              params, current_speed_mps)
+            if veer is not None:
+                yielded, omega_radps = veer[0], veer[1] / params.yield_veer_time_s
         if yielded != v_mps:
             v_mps, rule = yielded, YIELDING
     clear = obstacle_speed(v_mps, omega_radps, returns_B, footprint_radius_m, params)
