@@ -10,6 +10,7 @@ from follower.control.safety import (
     NONE,
     OBSTACLE,
     REAR_BLOCKED,
+    YIELDING,
     SafetyParams,
     closest_approach,
     closest_gap,
@@ -19,7 +20,9 @@ from follower.control.safety import (
     safe_command,
     since_scan_B,
     speed_cap,
+    yield_clear,
     yield_speed,
+    yield_veer,
 )
 
 P = SafetyParams()
@@ -411,3 +414,47 @@ def test_since_scan_b_agrees_with_integrating_the_drive(v, omega, age):
     expected = np.column_stack([rel[:, 0] * math.cos(h) + rel[:, 1] * math.sin(h),
                                 -rel[:, 0] * math.sin(h) + rel[:, 1] * math.cos(h)])
     np.testing.assert_allclose(since_scan_B(points, v, omega, age), expected, atol=1e-5)
+
+
+VEER = dataclasses.replace(P, yield_veer_rad=0.5)
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_crosser_is_passed_behind_by_veering_towards_where_they_come_from(side):
+    """1.5 m ahead and 1.25 m to one side, walking across at 1 m/s: straight on, the robot
+    must slow to 0.5 m/s; veering half a radian to the side she comes from keeps 0.8 m/s
+    (0.70 m/s of headway), and along the veer she clears the veer's margin."""
+    person, velocity = [[1.5, side * 1.25]], [[0.0, -side * 1.0]]
+    straight, clear = yield_clear(1.0, person, velocity, FOOT, VEER, 1.0)
+    assert clear and straight == pytest.approx(0.5)
+    u, delta = yield_veer(1.0, straight, person, velocity, FOOT, VEER, 1.0)
+    assert delta == pytest.approx(side * 0.5) and u * math.cos(delta) > straight + 0.1
+    c, s = math.cos(delta), math.sin(delta)
+    turned = np.array([[c, -s], [s, c]])
+    gap = closest_gap(np.array(person[0]) @ turned, np.array(velocity[0]) @ turned, u,
+                      VEER.yield_horizon_s, 1.0, VEER.brake_decel_mps2)
+    assert gap >= FOOT + VEER.yield_clearance_m + VEER.yield_veer_margin_m
+    # Off by default, and never with walkers coming from both sides.
+    assert yield_veer(1.0, straight, person, velocity, FOOT, P, 1.0) is None
+    both = [[1.5, 1.25], [1.6, -1.25]], [[0.0, -1.0], [0.0, 1.0]]
+    assert yield_veer(1.0, 0.0, *both, FOOT, VEER, 1.0) is None
+
+
+def test_the_veer_turns_the_command_unless_someone_is_inside_the_turning_circle():
+    person, velocity = [[1.5, 1.25]], [[0.0, -1.0]]
+    v, omega, rule = safe_command(1.0, 0.1, people_B=person, returns_B=np.zeros((0, 2)),
+                                  footprint_radius_m=FOOT, params=VEER,
+                                  velocities_B=velocity, current_speed_mps=1.0)
+    assert rule == YIELDING and v == pytest.approx(0.8)
+    assert omega == pytest.approx(0.5 / VEER.yield_veer_time_s)
+    # Without the veer: slow down straight on, the command's turn rate kept.
+    v, omega, rule = safe_command(1.0, 0.1, people_B=person, returns_B=np.zeros((0, 2)),
+                                  footprint_radius_m=FOOT, params=P,
+                                  velocities_B=velocity, current_speed_mps=1.0)
+    assert rule == YIELDING and v == pytest.approx(0.5) and omega == 0.1
+    # Someone standing beside the base: turning would sweep the chassis into them.
+    v, omega, _ = safe_command(1.0, 0.1, people_B=person + [[0.0, -0.34]],
+                               returns_B=np.zeros((0, 2)), footprint_radius_m=FOOT,
+                               params=VEER, velocities_B=velocity + [[0.0, 0.0]],
+                               current_speed_mps=1.0)
+    assert omega == 0.1 and v == pytest.approx(0.5)
