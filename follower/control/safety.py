@@ -128,8 +128,9 @@ class SafetyParams:
         yield_veer_time_s: a veer turns at ``offset / yield_veer_time_s`` [s].
         returns_now: the scan's returns (rules 2-5's walls, furniture and rear check) are
             placed where they are now, the robot having driven on at its odometry twist for
-            the scan's age (:func:`since_scan_B`); False: where the scan saw them, up to a
-            lidar period old (0.15 m at 1.5 m/s).
+            the scan's age, and a walker's returns carried on along the walker's velocity
+            (:func:`returns_now_B`); False: where the scan saw them, up to a lidar period
+            old (0.15 m at 1.5 m/s).
     """
 
     enabled: bool = True
@@ -425,6 +426,32 @@ def since_scan_B(points_B, v_mps: float, omega_radps: float, age_s: float) -> np
         moved = v_mps / omega_radps * np.array([math.sin(turn), 1.0 - math.cos(turn)])
     c, s = math.cos(turn), math.sin(turn)
     return (p - moved) @ np.array([[c, -s], [s, c]])  # R(turn)^T (p - moved), row by row
+
+
+def returns_now_B(returns_B, v_mps: float, omega_radps: float, age_s: float,
+                  people_B=None, widths_m=None, velocities_B=None,
+                  margin_m: float = 0.1) -> np.ndarray:
+    """The scan's returns where they are ``age_s`` after it, in the B of now: a return
+    within ``width / 2 + margin_m`` of a person candidate (``people_B`` (N, 2) surface
+    points, ``widths_m`` (N,), both in the scan's B) whose velocity is known
+    (``velocities_B`` (N, 2) in B's axes, NaN unknown) is carried on along it; then
+    every return is moved by the robot's own drive (:func:`since_scan_B`). A walker's
+    body is where the walker is now, a wall where it was."""
+    p = np.asarray(returns_B, dtype=float).reshape(-1, 2).copy()
+    if people_B is not None and velocities_B is not None and len(p) and \
+            math.isfinite(age_s) and age_s > 0.0:
+        people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
+        widths_m = np.asarray(widths_m, dtype=float).reshape(-1)
+        velocities_B = np.asarray(velocities_B, dtype=float).reshape(-1, 2)
+        if len(people_B) and len(widths_m) == len(people_B) == len(velocities_B):
+            gaps = np.hypot(p[:, None, 0] - people_B[None, :, 0],
+                            p[:, None, 1] - people_B[None, :, 1])
+            k = np.argmin(gaps, axis=1)
+            near = gaps[np.arange(len(p)), k] <= widths_m[k] / 2.0 + margin_m
+            known = np.all(np.isfinite(velocities_B[k]), axis=1)
+            moved = near & known
+            p[moved] += velocities_B[k[moved]] * age_s
+    return since_scan_B(p, v_mps, omega_radps, age_s)
 
 
 def speed_cap(distance_m: float, params: SafetyParams, away_mps: float = 0.0) -> float:

@@ -4,7 +4,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from follower.control.safety import SafetyParams, safe_command, since_scan_B
+from follower.control.safety import SafetyParams, returns_now_B, safe_command
 from follower.conventions import POSE_SIZE, SCALAR_SIZE, VELOCITY_COMMAND_SIZE, rotation_2d
 from follower.perception import people_motion
 from follower.perception.lidar_people import PEOPLE_SIZE, scan_points_B, unpack
@@ -46,7 +46,8 @@ class SafetyLayer(LeafSystem):
       does not match ``people``), the scan's B positions as they are.
     * ``twist_estimate``: ``[v_mps, omega_radps]`` (odometry): the speed rule 3 starts from,
       and (``params.returns_now``) how far the robot has driven since the scan, to place
-      the scan's returns where they are now. Optional: unconnected, the command's speed,
+      the scan's returns where they are now (a walker's carried on along the walker's
+      velocity). Optional: unconnected, the command's speed,
       and the returns as the scan saw them.
     * ``velocity_command`` (output): ``[v_mps, omega_radps]`` after
       :func:`~follower.control.safety.safe_command` (direct feedthrough).
@@ -125,16 +126,17 @@ class SafetyLayer(LeafSystem):
         moving = people_motion.unpack(self._people_motion_input.Eval(context))
         pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         age = context.get_time() - float(self._scan_time_input.Eval(context)[0])
-        people_B = self._people_now_B(age, moving, pose,
-                                      unpack(self._people_input.Eval(context))[:, :2])
+        candidates = unpack(self._people_input.Eval(context))
+        people_B = self._people_now_B(age, moving, pose, candidates[:, :2])
+        velocities_B = self._velocities_B(moving, pose, len(people_B))
         returns_B, speed = points[hit], None
         if self._twist_estimate_input.HasValue(context):
             speed, turn_rate = (float(x) for x in self._twist_estimate_input.Eval(context))
             if self._params.returns_now:
-                returns_B = since_scan_B(returns_B, speed, turn_rate, age)
+                returns_B = returns_now_B(returns_B, speed, turn_rate, age, candidates[:, :2],
+                                          candidates[:, 2], velocities_B)
         v, omega, rule = safe_command(
             float(v), float(omega), people_B=people_B, returns_B=returns_B,
             footprint_radius_m=self._footprint, params=self._params,
-            velocities_B=self._velocities_B(moving, pose, len(people_B)),
-            current_speed_mps=speed)
+            velocities_B=velocities_B, current_speed_mps=speed)
         return np.array([v, omega, float(rule)])

@@ -17,6 +17,7 @@ from follower.control.safety import (
     in_corridor,
     meets,
     nearest_ahead,
+    returns_now_B,
     safe_command,
     since_scan_B,
     speed_cap,
@@ -458,3 +459,18 @@ def test_the_veer_turns_the_command_unless_someone_is_inside_the_turning_circle(
                                params=VEER, velocities_B=velocity + [[0.0, 0.0]],
                                current_speed_mps=1.0)
     assert omega == 0.1 and v == pytest.approx(0.5)
+
+
+def test_a_walkers_returns_are_carried_on_with_the_walker_a_walls_stay():
+    """0.1 s after the scan, the robot at 1 m/s: someone 1 m ahead walking away at 1 m/s is
+    as far as the scan saw (both moved 0.1 m); a wall, a return 0.35 m beside the walker's
+    surface point and the returns of someone of unknown velocity are 0.1 m nearer."""
+    returns = [[1.0, 0.0], [1.05, 0.15], [2.0, 1.0], [1.0, 0.55], [3.0, -1.0]]
+    people, widths = [[1.0, 0.0], [3.0, -1.0]], [0.4, 0.4]
+    velocities = [[1.0, 0.0], [np.nan, np.nan]]
+    now = returns_now_B(returns, 1.0, 0.0, 0.1, people, widths, velocities)
+    np.testing.assert_allclose(now, [[1.0, 0.0], [1.05, 0.15], [1.9, 1.0], [0.9, 0.55],
+                                     [2.9, -1.0]], atol=1e-12)
+    # Without candidates (or their velocities): the robot's drive alone.
+    np.testing.assert_allclose(returns_now_B(returns, 1.0, 0.0, 0.1),
+                               since_scan_B(returns, 1.0, 0.0, 0.1))
