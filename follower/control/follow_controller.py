@@ -36,8 +36,10 @@ stops ``margin`` inside the reference if ``v tau + v^2 / (2 a) <= e_d + margin +
 
 (``a = braking_decel_mps2``, ``tau = reaction_time_s``, ``T = target_stop_time_s``; 0 drops
 the target's term: it may stop dead, as it does while the target is not tracked (a coasting
-prediction may have walked on through a wall she stopped behind) and in company;
-``v_t`` the tracked forward speed.) Behind a steady
+prediction may have walked on through a wall she stopped behind); ``v_t`` the tracked
+forward speed.) In company (someone else walking near the robot: she may stop short for
+them) her term is the hardest stop people make, ``v_t^2 / (2 b)`` with
+``b = company_stop_decel_mps2``, in place of ``v_t T / 2``. Behind a steady
 walker this sets the distance kept, ``1 + v^2 / (2 a) + v tau - v T / 2 - margin``: 1.0 m at
 0.8 m/s, 1.27 m at 1.3 m/s (a faster walker needs more room: her stop costs the robot
 ``v tau`` more, and the robot brakes no harder than she does).
@@ -97,13 +99,17 @@ class FollowParams:
             0.8 m/s walker at 1.2 m). 0.9: people stop within a step or two, and brake
             harder the faster they walk.
         company_radius_m: with someone other than the target this close to the robot [m],
-            the braking cap assumes the target may stop dead (``target_stop_time_s`` is
-            not used): she stops short when someone crosses her way, and a robot that
-            follows close leaves crossers no room (crowd variant 4: a passer-by walking
-            into the robot's side). 0: never.
+            the braking cap assumes the target stops as hard as people do
+            (``company_stop_decel_mps2``; ``target_stop_time_s`` is not used): she stops
+            short when someone crosses her way, and a robot that follows close leaves
+            crossers no room (crowd variant 4: a passer-by walking into the robot's side).
+            0: never.
         company_stop_decel_mps2: in company, the braking cap assumes the target stops
-            this hard [m/s^2] (her room ``v_t^2 / (2 b)``) rather than over
-            ``target_stop_time_s``; 0: she may stop dead.
+            this hard [m/s^2] (her room ``v_t^2 / (2 b)``; 0: she may stop dead). 3, the
+            safety layer's ``person_decel_mps2`` (0.135 m at 0.9 m/s): crowd, 20 variants,
+            RMSE 0.384 -> 0.331 m (better in 17, worse in none), park 1.202 -> 1.184 m,
+            doorway 1.061 -> 1.054 m; no contact, no switch (the robot kept 1.49 m behind
+            a 0.9 m/s walker in company at 0, 1.35 m at 3).
         company_min_speed_mps: only someone walking at least this fast (or of unknown
             velocity) is company [m/s]: a pillar, a tree trunk or someone standing is a
             person-like lidar candidate too, but crosses nobody's way (0: every candidate).
@@ -153,7 +159,7 @@ class FollowParams:
     target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.33
     company_radius_m: float = 2.0
-    company_stop_decel_mps2: float = 0.0
+    company_stop_decel_mps2: float = 3.0
     company_min_speed_mps: float = 0.25
     forward_distance: bool = True
     velocity_feedforward: bool = True
@@ -237,7 +243,8 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     forward distance while the planner steers round an obstacle and while searching.
     ``target_speed_mps`` is the target's estimated speed ``|v_t|`` (default: the forward
     speed), the pace of a coasting prediction. ``in_company``: someone other than the
-    target is within ``company_radius_m``; the braking cap then assumes she may stop dead.
+    target is within ``company_radius_m``; the braking cap then assumes she stops at
+    ``company_stop_decel_mps2``.
 
     Anti-windup covers every limit downstream of the PID too: the distance integral grows by
     the share ``speed_factor * cos(e_phi)`` of its PID increment, and not at all while the

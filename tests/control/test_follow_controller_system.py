@@ -250,10 +250,11 @@ def test_in_company_counts_only_those_who_walk():
     assert company([0.0, 0.0], min_speed=0.0)  # 0: every candidate
 
 
-def test_in_company_the_cap_assumes_she_may_stop_dead():
-    """Walking at 1 m/s 1.05 m ahead: alone the cap leaves room for her own stop; with a
-    passer-by walking 1.5 m away it does not, and the robot goes slower; with someone (or
-    a pillar) standing there it does."""
+def test_in_company_the_cap_assumes_she_stops_hard():
+    """Walking at 1 m/s 1.05 m ahead: alone the cap leaves room for her own stop over
+    ``target_stop_time_s``; with a passer-by walking 1.5 m away only for the hardest stop
+    people make, and the robot goes slower; with someone (or a pillar) standing there it
+    is alone."""
     def command(people):
         dut, context = make(distance_bearing=(1.05, 0.0), target=(1.05, 0.0, 1.0, 0.0),
                             pose=(0.0, 0.0, 0.0))
