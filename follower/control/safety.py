@@ -169,7 +169,7 @@ class SafetyParams:
                      "turn_clearance_m", "yield_horizon_s", "yield_clearance_m",
                      "yield_min_speed_mps", "yield_range_m", "yield_boost_mps",
                      "yield_front_margin_m", "yield_veer_rad", "yield_veer_gain_mps",
-                     "yield_veer_margin_m",
+                     "yield_veer_margin_m", "yield_veer_time_s",
                      "obstacle_horizon_m", "obstacle_margin_m", "obstacle_stop_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 100.0):
