@@ -130,7 +130,11 @@ class SafetyParams:
             placed where they are now, the robot having driven on at its odometry twist for
             the scan's age, and a walker's returns carried on along the walker's velocity
             (:func:`returns_now_B`); False: where the scan saw them, up to a lidar period
-            old (0.15 m at 1.5 m/s).
+            old (0.15 m at 1.5 m/s). Measured (20 variants each): doorway, crowd, park and
+            leader_robot the same medians (2, 7, 1 and 0 runs of 20 differ at all); moving
+            every return as if it stood made rule 5 brake for the leader robot and for
+            alice ahead (leader_robot 1.018 -> 1.040 m, and crowd variant 4 came within
+            0.02 m of fay).
     """
 
     enabled: bool = True
@@ -155,7 +159,7 @@ class SafetyParams:
     obstacle_horizon_m: float = 2.0
     obstacle_margin_m: float = 0.02
     obstacle_stop_m: float = 0.05
-    returns_now: bool = False
+    returns_now: bool = True
     yield_veer_rad: float = 0.0
     yield_veer_gain_mps: float = 0.1
     yield_veer_margin_m: float = 0.15
