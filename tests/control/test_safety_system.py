@@ -22,20 +22,28 @@ def people(*surface_points):
     return pack_rows([[x, y, 0.4] for x, y in surface_points], CANDIDATE_FIELDS)
 
 
-def evaluate(command, points_B, velocities_W, pose=(0.0, 0.0, 0.0), twist=None):
-    dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
+def fixed_layer(command, people_vector, motion_rows, *, params=None, scan=None,
+                pose=(0.0, 0.0, 0.0), twist=None):
+    """A SafetyLayer and its context with every input fixed (the scan taken at t = 0)."""
+    dut = SafetyLayer(params or SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
     context = dut.CreateDefaultContext()
     if twist is not None:
         dut.GetInputPort("twist_estimate").FixValue(context, list(twist))
     dut.GetInputPort("velocity_command").FixValue(context, list(command))
-    dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
+    dut.GetInputPort("scan").FixValue(
+        context, np.full(LIDAR.num_beams, LIDAR.max_range_m) if scan is None else scan)
     dut.GetInputPort("scan_time").FixValue(context, [0.0])
     dut.GetInputPort("pose_estimate").FixValue(context, list(pose))
-    dut.GetInputPort("people").FixValue(context, people(*points_B))
+    dut.GetInputPort("people").FixValue(context, people_vector)
+    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(motion_rows))
+    return dut, context
+
+
+def evaluate(command, points_B, velocities_W, pose=(0.0, 0.0, 0.0), twist=None):
     R = rotation_2d(pose[2])
     rows = [[*(np.asarray(pose[:2]) + R @ p), *v]
             for p, v in zip(points_B, velocities_W, strict=True)]
-    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(rows))
+    dut, context = fixed_layer(command, people(*points_B), rows, pose=pose, twist=twist)
     v, omega = dut.GetOutputPort("velocity_command").Eval(context)
     return float(v), float(omega), int(dut.GetOutputPort("safety_action").Eval(context)[0])
 
@@ -68,14 +76,7 @@ def test_someone_crossing_ahead_is_yielded_to():
     v, omega, rule = evaluate((0.9, 0.0), [(1.4, 1.4)], [(0.0, -1.2)])
     assert rule == YIELDING and 0.0 <= v < 0.9
     # Mismatched inputs (counts differ): velocities unknown, no yielding.
-    dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
-    context = dut.CreateDefaultContext()
-    dut.GetInputPort("velocity_command").FixValue(context, [0.9, 0.0])
-    dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
-    dut.GetInputPort("scan_time").FixValue(context, [0.0])
-    dut.GetInputPort("pose_estimate").FixValue(context, [0.0, 0.0, 0.0])
-    dut.GetInputPort("people").FixValue(context, people((1.4, 1.4)))
-    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(np.zeros((0, 4))))
+    dut, context = fixed_layer((0.9, 0.0), people((1.4, 1.4)), np.zeros((0, 4)))
     assert dut.GetOutputPort("safety_action").Eval(context)[0] != YIELDING
 
 
@@ -133,14 +134,7 @@ def test_both_outputs_come_from_one_evaluation_until_an_input_changes(monkeypatc
         return safe_command(*args, **kwargs)
 
     monkeypatch.setattr(safety_system, "safe_command", counting)
-    dut = SafetyLayer(SafetyParams(), LIDAR, (0.0, 0.0, 0.0), FOOT)
-    context = dut.CreateDefaultContext()
-    dut.GetInputPort("velocity_command").FixValue(context, [1.0, 0.2])
-    dut.GetInputPort("scan").FixValue(context, np.full(LIDAR.num_beams, LIDAR.max_range_m))
-    dut.GetInputPort("scan_time").FixValue(context, [0.0])
-    dut.GetInputPort("pose_estimate").FixValue(context, [0.0, 0.0, 0.0])
-    dut.GetInputPort("people").FixValue(context, people((0.9, 0.05)))
-    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack([[0.9, 0.05, 0, 0]]))
+    dut, context = fixed_layer((1.0, 0.2), people((0.9, 0.05)), [[0.9, 0.05, 0, 0]])
     first = dut.GetOutputPort("velocity_command").Eval(context).copy()
     assert dut.GetOutputPort("safety_action").Eval(context)[0] == BRAKING_CAP
     assert len(calls) == 1
@@ -161,19 +155,12 @@ def test_static_returns_are_placed_where_they_are_now(returns_now):
     from follower.sensors.lidar import beam_angles
 
     params = SafetyParams(returns_now=returns_now)
-    dut = SafetyLayer(params, LIDAR, (0.0, 0.0, 0.0), FOOT)
-    context = dut.CreateDefaultContext()
-    context.SetTime(0.1)
     angles = beam_angles(LIDAR)
     scan = np.full(LIDAR.num_beams, LIDAR.max_range_m)
     scan[int(np.argmin(np.abs(angles)))] = 0.9
-    dut.GetInputPort("velocity_command").FixValue(context, [1.0, 0.0])
-    dut.GetInputPort("twist_estimate").FixValue(context, [1.0, 0.0])
-    dut.GetInputPort("scan").FixValue(context, scan)
-    dut.GetInputPort("scan_time").FixValue(context, [0.0])
-    dut.GetInputPort("pose_estimate").FixValue(context, [0.0, 0.0, 0.0])
-    dut.GetInputPort("people").FixValue(context, people())
-    dut.GetInputPort("people_motion").FixValue(context, people_motion.pack(np.zeros((0, 4))))
+    dut, context = fixed_layer((1.0, 0.0), people(), np.zeros((0, 4)), params=params,
+                               scan=scan, twist=(1.0, 0.0))
+    context.SetTime(0.1)
     v = float(dut.GetOutputPort("velocity_command").Eval(context)[0])
     points, hit = scan_points_B(scan, angles, LIDAR.max_range_m, (0.0, 0.0, 0.0))
     wall_x = 0.8 if returns_now else 0.9
