@@ -44,7 +44,9 @@ and the raw returns behind the robot:
    all these speeds with the largest closest approach (standing still waits for someone
    walking into the robot's side: crowd variant 5, gus). A speed at which the robot passes
    in front of a walker (they pass behind the base) needs ``yield_front_margin_m`` more
-   gap, and its gap counts that much less in the last choice.
+   gap, and its gap counts that much less in the last choice. With ``yield_veer_rad``
+   (off by default: measured, it cost a contact in the crowd) the robot may instead veer
+   behind walkers who all come from one side (:func:`yield_veer`).
 
 4. **Nothing behind when backing.** A command to back up (the follow law backs off to the
    reference when it ended too close) is cut to 0 unless the rear corridor is free of
