@@ -4,7 +4,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from follower.control.safety import SafetyParams, returns_now_B, safe_command
+from follower.control.safety import SafetyParams, safe_command
+from follower.control.safety_geometry import returns_now_B
 from follower.conventions import POSE_SIZE, SCALAR_SIZE, VELOCITY_COMMAND_SIZE, rotation_2d
 from follower.perception import people_motion
 from follower.perception.lidar_people import PEOPLE_SIZE, scan_points_B, unpack

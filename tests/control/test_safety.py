@@ -12,18 +12,21 @@ from follower.control.safety import (
     REAR_BLOCKED,
     YIELDING,
     SafetyParams,
+    safe_command,
+    speed_cap,
+    yield_clear,
+    yield_speed,
+    yield_veer,
+)
+from follower.control.safety_geometry import (
+    arc_contact_m,
     closest_approach,
     closest_gap,
     in_corridor,
     meets,
     nearest_ahead,
     returns_now_B,
-    safe_command,
     since_scan_B,
-    speed_cap,
-    yield_clear,
-    yield_speed,
-    yield_veer,
 )
 
 P = SafetyParams()
@@ -288,7 +291,6 @@ def test_backing_off_lets_someone_walking_at_the_robot_pass_in_front():
 # -- rule 5: nothing in the way along the arc ------------------------------------------------
 
 def test_arc_contact_on_a_straight_line_and_on_a_circle():
-    from follower.control.safety import arc_contact_m
     band = 0.3
     # Straight: a point 1 m ahead, 0.18 m aside, is touched after 1 - sqrt(0.3^2 - 0.18^2).
     assert arc_contact_m([[1.0, 0.18]], 1.0, 0.0, band, 5.0) == pytest.approx(1.0 - 0.24)
@@ -334,7 +336,6 @@ def test_rule_5_stops_a_turning_robot_short_of_a_jamb_the_corridors_miss():
 
 
 def arc_contact_m_at(point, v, omega):
-    from follower.control.safety import arc_contact_m
     p = SafetyParams()
     return arc_contact_m([point], v, omega, FOOT + p.obstacle_margin_m,
                          p.obstacle_horizon_m)
