@@ -148,7 +148,7 @@ class FollowParams:
     distance_pid: PidGains = field(default_factory=lambda: PidGains(
         kp=1.0, ki=0.05, kd=0.05, dead_band=0.03, output_limit=2.5, anti_windup_ka=0.0))
     bearing_pid: PidGains = field(default_factory=lambda: PidGains(
-        kp=2.0, ki=0.0, kd=0.05, dead_band=0.005, output_limit=2.0, anti_windup_ka=0.0))
+        kp=6.0, ki=0.0, kd=0.05, dead_band=0.005, output_limit=2.0, anti_windup_ka=0.0))
     max_reverse_mps: float = 0.2
     search_omega_radps: float = 1.0
     search_speed_mps: float = 0.5
@@ -161,7 +161,7 @@ class FollowParams:
     company_radius_m: float = 2.0
     company_stop_decel_mps2: float = 3.0
     company_min_speed_mps: float = 0.25
-    forward_distance: bool = True
+    forward_distance: bool = False
     velocity_feedforward: bool = True
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
