@@ -4,10 +4,10 @@ Inputs per step: the tracker's distance d and bearing phi to the target (SPEC eq
 bearing positive to the left), its status, and the VFH+ planner's steering direction, free-way
 flag and speed factor. With references d_ref = 1 m, phi_ref = 0::
 
-    e_d   = d - d_ref                          if the way to the target is free (r - d_ref
-                                               with forward_distance False)
-          = r - d_ref                          otherwise (r: straight-line range; going
-                                               round an obstacle, d can be ~0 or negative)
+    e_d   = r - d_ref                          r: the straight-line range (d - d_ref, the
+                                               thesis's, with forward_distance True and the
+                                               way to the target free; going round an
+                                               obstacle d can be ~0 or negative)
     e_phi = phi - phi_ref                      if the way to the target is free
           = steering_direction                 otherwise (SPEC §4.2, last point)
     v     = (v_ff + PID_d(e_d)) * speed_factor * max(0, cos e_phi),  clipped to [-v_back, v_max]
@@ -76,7 +76,13 @@ class FollowParams:
             2.0 rad/s; the drive allows 3): at 1.2 the robot turned too slowly after her
             in the park's sharp corner and round the table (10 variants: 1.315 -> 1.278 m,
             RMSE 0.554 -> 0.487 m; variant 7 failed at 1.2; the other scenes within
-            0.01 m).
+            0.01 m). ``kp`` 6, a quarter of the loop's critical gain (``follower tune``:
+            K_pc 23 in empty, 24 behind the leader robot): at the thesis's 2 the robot
+            lagged every turn to the side of the turn, and swung wide round the table
+            (park, 20 variants: mean bearing -0.030 -> -0.005 rad, mean abs bearing 0.043
+            -> 0.021, RMSE 0.366 -> 0.340 m; crowd mean abs bearing 0.029 -> 0.015; the
+            other scenes' distances within 0.005 m over 10 variants each). 8 was no better
+            (park RMSE 0.354 m with ``forward_distance`` False against 0.329 at 6).
         max_reverse_mps: the robot backs off at most this fast when too close [m/s]: after
             a stop that ended inside the reference it backs off to it (0: it stays; the
             safety layer refuses to back into anything behind, rule 4).
@@ -125,7 +131,12 @@ class FollowParams:
             ``d = r cos(phi)`` (eqs. 3.20-3.21, the thesis) rather than the range ``r``. At a
             large bearing (she has turned a corner, or comes out from behind an obstacle the
             robot went round) ``d`` is far shorter than ``r``: the thesis's robot stops to
-            turn though she is 2.5 m away (the heading factor ``cos e_phi`` slows it anyway).
+            turn though she is 2.5 m away (the heading factor ``cos e_phi`` slows it anyway),
+            and the command drops from ``r - d_ref`` to ``d - d_ref`` the moment the way
+            round the table comes free (park variant 0: 1.3 m/s to backing off at
+            0.2 m/s, she 2.1 m away 66 deg to the right). False (the range): park, 20
+            variants, 1.182 -> 1.172 m, RMSE 0.340 -> 0.329 m (17 better, 3 worse); crowd
+            RMSE 0.347 -> 0.344 m (15 better), no contact, no switch.
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
         bearing_feedforward: add the line of sight's turn rate from the target's estimated
             motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle

@@ -117,16 +117,23 @@ def test_coasting_follows_the_prediction_like_tracking_without_racing():
 def test_blocked_way_steers_by_the_planner_and_uses_the_straight_line_range():
     # Target dead ahead behind an obstacle; the planner says go 0.4 rad left. The forward
     # distance d is ~0 while going round, the straight-line range is 2 m.
-    v, omega, _ = step(d=0.05, phi=0.0, free_way=False, steering=0.4, range_m=2.0)
-    np.testing.assert_allclose(omega, KP_B * (0.4 - E0_B))
-    np.testing.assert_allclose(v, KP_D * (2.0 - 1.0 - E0_D) * math.cos(0.4))
+    v, omega, _ = step(d=0.05, phi=0.0, free_way=False, steering=0.2, range_m=2.0)
+    assert KP_B * (0.2 - E0_B) < P.bearing_pid.output_limit  # not clipped
+    np.testing.assert_allclose(omega, KP_B * (0.2 - E0_B))
+    np.testing.assert_allclose(v, KP_D * (2.0 - 1.0 - E0_D) * math.cos(0.2))
     # Steering to the right while the target is to the left: the planner wins.
     _, omega, _ = step(d=2.0, phi=0.3, free_way=False, steering=-0.5, range_m=2.0)
     assert omega < 0
-    # A free way ignores the steering direction and the range.
-    v, omega, _ = step(d=2.0, phi=0.3, free_way=True, steering=-0.5, range_m=9.0)
+    # A free way ignores the steering direction; the thesis's law (forward_distance) also
+    # the range, the default takes the distance error from the range.
+    thesis = FollowParams(forward_distance=True)
+    v, omega, _ = step(d=2.0, phi=0.3, free_way=True, steering=-0.5, range_m=9.0,
+                       params=thesis)
     np.testing.assert_allclose(omega, KP_B * (0.3 - E0_B))
     np.testing.assert_allclose(v, KP_D * (2.0 - 1.0 - E0_D) * math.cos(0.3))
+    v, omega, _ = step(d=2.0, phi=0.3, free_way=True, steering=-0.5, range_m=2.2)
+    np.testing.assert_allclose(omega, KP_B * (0.3 - E0_B))
+    np.testing.assert_allclose(v, KP_D * (2.2 - 1.0 - E0_D) * math.cos(0.3))
 
 
 def test_blocked_way_without_a_range_uses_d_and_without_steering_uses_phi():
@@ -478,11 +485,18 @@ def circle_follow(params, radius_m=3.0, speed_mps=0.9, duration_s=40.0, dt=0.1):
 
 def test_on_a_circle_the_bearing_feed_forward_removes_the_lag_to_the_side_of_the_turn():
     # Without it, P control holds the turn rate v / R with a steady bearing error of
-    # about v / (R Kp) (0.9 / (3 * 2) = 0.15 rad, less the dead band), to the left (CCW).
-    lagging = circle_follow(FollowParams(bearing_feedforward=False))
+    # about v / (R Kp) (0.9 / (3 * 2) = 0.15 rad at Kp 2, less the dead band), to the left
+    # (CCW).
+    slow = PidGains(kp=2.0, kd=0.05, dead_band=0.005, output_limit=2.0)
+    lagging = circle_follow(FollowParams(bearing_feedforward=False, bearing_pid=slow))
     assert 0.1 < np.mean(lagging) < 0.2
-    fed = circle_follow(FollowParams())
+    fed = circle_follow(FollowParams(bearing_pid=slow))
     assert abs(np.mean(fed)) < 0.2 * np.mean(lagging)
+    # The default gain (6) lags a third as much without the feed-forward, v / (R Kp).
+    stiff = circle_follow(FollowParams(bearing_feedforward=False))
+    assert P.bearing_pid.kp == 6.0
+    assert np.mean(stiff) == pytest.approx(0.9 / (3.0 * 6.0), abs=0.015)
+    assert abs(np.mean(circle_follow(FollowParams()))) < 0.2 * np.mean(stiff)
 
 
 def test_the_bearing_integral_is_the_targets_only():
@@ -513,9 +527,10 @@ def test_the_range_instead_of_the_forward_distance_at_a_large_bearing():
     (slowed by the heading factor cos e_phi)."""
     r, phi = 2.5, math.radians(-70.0)
     kwargs = dict(d=r * math.cos(phi), phi=phi, range_m=r, forward=0.3)
-    v_thesis, _, _ = step(**kwargs)
-    v_range, _, _ = step(**kwargs, params=FollowParams(forward_distance=False))
+    assert not P.forward_distance  # the default
+    v_thesis, _, _ = step(**kwargs, params=FollowParams(forward_distance=True))
+    v_range, _, _ = step(**kwargs)
     assert v_thesis < 0.1 and v_range > 0.5
     # Straight ahead the two are the same law.
     same = dict(d=1.5, phi=0.0, range_m=1.5, forward=0.8)
-    assert step(**same)[0] == step(**same, params=FollowParams(forward_distance=False))[0]
+    assert step(**same)[0] == step(**same, params=FollowParams(forward_distance=True))[0]
