@@ -83,6 +83,12 @@ class FollowParams:
             -> 0.021, RMSE 0.366 -> 0.340 m; crowd mean abs bearing 0.029 -> 0.015; the
             other scenes' distances within 0.005 m over 10 variants each). 8 was no better
             (park RMSE 0.354 m with ``forward_distance`` False against 0.329 at 6).
+            ``ki`` 0.5, the target's integral (it acts only while she is seen on a free
+            way, see :func:`follow_step`): what the gain and the feed-forward leave of the
+            lag in her turns (park, 50 variants: mean bearing -0.0077 -> -0.0044 rad, mean
+            abs bearing 0.0218 -> 0.0235 rad, RMSE 0.329 -> 0.331 m; at kp 2 it had made
+            every scene's mean abs bearing worse). ``dead_band`` 0.002 and ``kd`` 0.15 did
+            not move the mean bearing (20 variants).
         max_reverse_mps: the robot backs off at most this fast when too close [m/s]: after
             a stop that ended inside the reference it backs off to it (0: it stays; the
             safety layer refuses to back into anything behind, rule 4).
@@ -159,7 +165,7 @@ class FollowParams:
     distance_pid: PidGains = field(default_factory=lambda: PidGains(
         kp=1.0, ki=0.05, kd=0.05, dead_band=0.03, output_limit=2.5, anti_windup_ka=0.0))
     bearing_pid: PidGains = field(default_factory=lambda: PidGains(
-        kp=6.0, ki=0.0, kd=0.05, dead_band=0.005, output_limit=2.0, anti_windup_ka=0.0))
+        kp=6.0, ki=0.5, kd=0.05, dead_band=0.005, output_limit=2.0, anti_windup_ka=0.0))
     max_reverse_mps: float = 0.2
     search_omega_radps: float = 1.0
     search_speed_mps: float = 0.5

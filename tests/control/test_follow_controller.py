@@ -492,10 +492,14 @@ def test_on_a_circle_the_bearing_feed_forward_removes_the_lag_to_the_side_of_the
     assert 0.1 < np.mean(lagging) < 0.2
     fed = circle_follow(FollowParams(bearing_pid=slow))
     assert abs(np.mean(fed)) < 0.2 * np.mean(lagging)
-    # The default gain (6) lags a third as much without the feed-forward, v / (R Kp).
-    stiff = circle_follow(FollowParams(bearing_feedforward=False))
-    assert P.bearing_pid.kp == 6.0
+    # At the default gain (6), P alone lags a third as much, v / (R Kp); the default
+    # integral (the target's, while she is seen on a free way) takes most of the rest.
+    assert (P.bearing_pid.kp, P.bearing_pid.ki) == (6.0, 0.5)
+    p_only = PidGains(kp=6.0, kd=0.05, dead_band=0.005, output_limit=2.0)
+    stiff = circle_follow(FollowParams(bearing_feedforward=False, bearing_pid=p_only))
     assert np.mean(stiff) == pytest.approx(0.9 / (3.0 * 6.0), abs=0.015)
+    integrated = circle_follow(FollowParams(bearing_feedforward=False))
+    assert abs(np.mean(integrated)) < 0.5 * np.mean(stiff)
     assert abs(np.mean(circle_follow(FollowParams()))) < 0.2 * np.mean(stiff)
 
 
