@@ -160,6 +160,7 @@ def test_tune_finds_the_bearing_loops_critical_gain_on_a_scene(tmp_path, capfd):
         assert result["ziegler_nichols"][kind] == pytest.approx(gains.to_dict())
     for kind, gains in thesis_table_4_3(K, P, 0.1).items():
         assert result["thesis_table_4_3"][kind] == pytest.approx(gains.to_dict())
-    assert result["current_gains"] == {"kp": 12.0, "ki": 0.0, "kd": 0.05}
+    # The scene's own gains (its kp, the default ki and kd), not the trials' (I = 0).
+    assert result["current_gains"] == {"kp": 12.0, "ki": 0.5, "kd": 0.05}
     assert f"critical gain K_pc = {K:.4g}" in printed
     assert "K_pc in place of Kp" in printed and "classic rule" in printed
