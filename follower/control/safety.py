@@ -300,8 +300,9 @@ def yield_veer(v_mps: float, yielded_mps: float, people_B, velocities_B,
         u, clear = yield_clear(v_mps, people_B @ turned, velocities_B @ turned,
                                footprint_radius_m, veer_params, current_speed_mps,
                                max_speed_mps=v_mps)
-        if clear and u * math.cos(delta) > best_headway:
-            best, best_headway = (u, delta), u * math.cos(delta)
+        headway = u * math.cos(delta)
+        if clear and headway > best_headway:
+            best, best_headway = (u, delta), headway
     return best
 
 
