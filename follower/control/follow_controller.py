@@ -63,6 +63,9 @@ from dataclasses import dataclass, field
 from follower.control.pid import PidGains, dead_band, pid_step
 from follower.conventions import TrackStatus
 
+FEEDFORWARD_ALONG = ("heading", "line_of_sight", "detour")
+"""The values of :attr:`FollowParams.feedforward_along`."""
+
 
 @dataclass(kw_only=True)
 class FollowParams:
@@ -144,6 +147,14 @@ class FollowParams:
             variants, 1.182 -> 1.172 m, RMSE 0.340 -> 0.329 m (17 better, 3 worse); crowd
             RMSE 0.347 -> 0.344 m (15 better), no contact, no switch.
         velocity_feedforward: add the target's estimated forward speed to the distance PID.
+        feedforward_along: which of the target's speeds the feed-forward and the braking
+            cap use: ``"heading"``, along the robot's heading (her forward speed, as seen by
+            the robot); ``"line_of_sight"``, along the line of sight (how fast her own
+            motion opens the range, the error the distance PID holds); ``"detour"``, the
+            line of sight while the planner steers round an obstacle and the heading
+            otherwise. Going round an obstacle the robot's heading is the detour's, often
+            across her way, and her speed along it is ~0: the robot then crept behind the
+            park's table at the PID's ``r - 1`` (0.4-0.8 m/s) and raced after her later.
         bearing_feedforward: add the line of sight's turn rate from the target's estimated
             motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle
             or searching).
@@ -180,6 +191,7 @@ class FollowParams:
     company_min_speed_mps: float = 0.25
     forward_distance: bool = False
     velocity_feedforward: bool = True
+    feedforward_along: str = "heading"
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
     lead_time_s: float = 0.0
@@ -212,6 +224,9 @@ class FollowParams:
         })
         self.distance_pid.validate("FollowParams.distance_pid")
         self.bearing_pid.validate("FollowParams.bearing_pid")
+        if self.feedforward_along not in FEEDFORWARD_ALONG:
+            raise ValueError(f"FollowParams.feedforward_along must be one of "
+                             f"{', '.join(FEEDFORWARD_ALONG)}, got {self.feedforward_along!r}")
         for name in ("reference_distance_m", "period_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -246,6 +261,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
                 line_of_sight_rate_radps: float = 0.0,
                 range_m: float | None = None,
                 target_speed_mps: float | None = None,
+                target_receding_speed_mps: float | None = None,
                 in_company: bool = False) -> tuple[float, float, FollowMemory]:
     """One step of the follow law. Returns (v [m/s], omega [rad/s], the new memory).
 
@@ -304,6 +320,10 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     if not facing:
         i_b = memory.bearing_integral
     v = v_pid
+    along = params.feedforward_along
+    if target_receding_speed_mps is not None and math.isfinite(target_receding_speed_mps) \
+            and (along == "line_of_sight" or along == "detour" and not free_way):
+        target_forward_speed_mps = target_receding_speed_mps
     if params.bearing_feedforward and free_way and not searching \
             and math.isfinite(line_of_sight_rate_radps):
         limit = b_gains.output_limit

@@ -122,11 +122,15 @@ class FollowController(LeafSystem):
         forward = float(target[2] * np.cos(heading) + target[3] * np.sin(heading))
         target_xy = target[:2] + (target[2:] * p.lead_time_s if p.fresh_geometry else 0.0)
         range_m = float(np.hypot(target_xy[0] - pose[0], target_xy[1] - pose[1]))
+        receding = float(((target_xy[0] - pose[0]) * target[2]
+                          + (target_xy[1] - pose[1]) * target[3]) / range_m) \
+            if range_m > 1e-6 else forward
         if p.fresh_geometry and np.all(np.isfinite(target_xy)) and np.all(np.isfinite(pose)):
             d, phi = target_distance_bearing(target_xy, pose)
         v, omega, memory = follow_step(
             target_forward_speed_mps=forward, range_m=range_m, distance_m=float(d),
             target_speed_mps=float(np.hypot(target[2], target[3])),
+            target_receding_speed_mps=receding,
             in_company=self._in_company(context, target[:2], pose[:2]),
             line_of_sight_rate_radps=line_of_sight_rate(target_xy, target[2:], pose),
             bearing_rad=float(phi),
