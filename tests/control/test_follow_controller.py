@@ -169,6 +169,49 @@ def test_feed_forward_adds_the_targets_forward_speed():
     assert step(d=5.0, forward=2.0)[0] == P.distance_pid.output_limit
 
 
+@pytest.mark.parametrize("along, free_way, expected", [
+    ("heading", True, 0.1), ("heading", False, 0.1),
+    ("line_of_sight", True, 0.7), ("line_of_sight", False, 0.7),
+    ("detour", True, 0.1), ("detour", False, 0.7),
+])
+def test_feed_forward_along_chooses_the_targets_speed(along, free_way, expected):
+    # She walks across the robot's heading (0.1 m/s along it) but away along the line of
+    # sight (0.7 m/s): the feed-forward is the speed that ``feedforward_along`` names.
+    params = FollowParams(braking_decel_mps2=0.0, feedforward_along=along)
+    v, _, _ = follow_step(distance_m=1.0, bearing_rad=0.0, status=TRACKING, steering_rad=0.0,
+                          free_way=free_way, speed_factor=1.0, memory=FollowMemory(),
+                          params=params, target_forward_speed_mps=0.1,
+                          target_receding_speed_mps=0.7, range_m=1.0)
+    np.testing.assert_allclose(v, expected)
+
+
+def test_feed_forward_along_the_line_of_sight_also_sets_the_braking_room():
+    # The braking cap's room for her stop, v_t T / 2, uses the same speed as the
+    # feed-forward: 1.2 m/s along the line of sight (0 along the heading) gives the cap of
+    # 1.2 m/s along the heading with ``feedforward_along`` "heading".
+    params = FollowParams(feedforward_along="line_of_sight")
+    a, tau, T = params.braking_decel_mps2, params.reaction_time_s, params.target_stop_time_s
+    room = 0.1 + params.braking_margin_m + 1.2 * T / 2.0
+    cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau
+    common = dict(distance_m=1.1, bearing_rad=0.0, status=TRACKING, steering_rad=0.0,
+                  free_way=True, speed_factor=1.0, range_m=1.1)
+    v, _, _ = follow_step(**common, memory=FollowMemory(), params=params,
+                          target_forward_speed_mps=0.0, target_receding_speed_mps=1.2)
+    assert 1.0 < cap < 1.2 + KP_D * (0.1 - E0_D)  # the cap binds
+    np.testing.assert_allclose(v, cap)
+    v_heading, _, _ = follow_step(**common, memory=FollowMemory(), params=FollowParams(),
+                                  target_forward_speed_mps=1.2, target_receding_speed_mps=0.0)
+    np.testing.assert_allclose(v_heading, cap)
+    v_heading, _, _ = follow_step(**common, memory=FollowMemory(), params=FollowParams(),
+                                  target_forward_speed_mps=0.0, target_receding_speed_mps=1.2)
+    np.testing.assert_allclose(v_heading, KP_D * (0.1 - E0_D))  # no feed-forward
+
+
+def test_an_unknown_feedforward_along_is_refused():
+    with pytest.raises(ValueError, match="feedforward_along"):
+        FollowParams(feedforward_along="sideways").validate()
+
+
 def test_feed_forward_is_scaled_by_the_speed_factor_and_heading_term():
     v, _, _ = step(d=1.0, phi=0.5, forward=0.6, speed_factor=0.5, params=NO_CAP)
     np.testing.assert_allclose(v, 0.6 * 0.5 * math.cos(0.5))

@@ -149,6 +149,23 @@ def test_feed_forward_is_the_targets_velocity_along_the_heading():
     np.testing.assert_allclose(command, [0.4, 0.0], atol=1e-12)
 
 
+def test_feed_forward_along_the_line_of_sight_is_the_targets_receding_speed():
+    # She is 2 m away at 90 deg to the robot's left and walks away from it, along W's +y,
+    # at 0.8 m/s: her speed along the heading is 0, along the line of sight 0.8 m/s. The
+    # planner steers round an obstacle (0.2 rad left, so the heading factor is cos 0.2).
+    p = FollowParams(feedforward_along="detour", braking_decel_mps2=0.0)
+    dut, context = make(p, distance_bearing=(0.0, math.pi / 2), free_way=0.0, steering=0.2,
+                        target=(0.0, 2.0, 0.0, 0.8), pose=(0.0, 0.0, 0.0))
+    command, _ = update(dut, context)
+    pid = p.distance_pid.kp * (2.0 - 1.0 - p.distance_pid.dead_band)
+    np.testing.assert_allclose(command[0], (pid + 0.8) * math.cos(0.2), rtol=1e-12)
+    dut, context = make(FollowParams(braking_decel_mps2=0.0), distance_bearing=(0.0, 1.57),
+                        free_way=0.0, steering=0.2, target=(0.0, 2.0, 0.0, 0.8),
+                        pose=(0.0, 0.0, 0.0))
+    command_heading, _ = update(dut, context)
+    np.testing.assert_allclose(command_heading[0], pid * math.cos(0.2), rtol=1e-12)
+
+
 def test_blocked_way_uses_the_range_from_the_estimates():
     # The planner blocks the way; the tracker's forward distance is 0 but the estimate is
     # 2.5 m away: v comes from 2.5 m, not 0.
