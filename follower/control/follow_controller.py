@@ -13,9 +13,12 @@ flag and speed factor. With references d_ref = 1 m, phi_ref = 0::
     v     = (v_ff + PID_d(e_d)) * speed_factor * max(0, cos e_phi),  clipped to [-v_back, v_max]
     omega = PID_phi(e_phi)
 
-``v_ff`` (an addition to the thesis) is the tracked target's speed along the robot's heading,
-``max(0, v_target . (cos h, sin h))``: a PID alone follows a walking person with a steady
-lag of v / Kp, or needs an integral that winds up and overshoots when the person stops.
+``v_ff`` (an addition to the thesis) is the tracked target's speed along the line of sight,
+``max(0, v_target . u)`` with ``u`` the unit vector from the robot to her (how fast her own
+motion opens the range, the error the PID holds; ``feedforward_along`` "heading" takes her
+speed along the robot's heading instead): a PID alone follows a walking person with a
+steady lag of v / Kp, or needs an integral that winds up and overshoots when the person
+stops.
 
 ``omega_ff`` (an addition too) does the same for the bearing: a person walking round a
 corner turns the line of sight at ``(x_t v_y - y_t v_x) / r^2`` (the target's velocity
@@ -154,7 +157,12 @@ class FollowParams:
             line of sight while the planner steers round an obstacle and the heading
             otherwise. Going round an obstacle the robot's heading is the detour's, often
             across her way, and her speed along it is ~0: the robot then crept behind the
-            park's table at the PID's ``r - 1`` (0.4-0.8 m/s) and raced after her later.
+            park's table at the PID's ``r - 1`` (0.4-0.8 m/s) and raced after her later;
+            the same after she turned the tree's corner. ``"line_of_sight"``: park, 20
+            variants, 1.160 -> 1.148 m, RMSE 0.300 -> 0.273 m (18 better, 2 worse);
+            doorway RMSE 0.130 -> 0.123 m (14 better); the crowd the same (RMSE 0.339 ->
+            0.348 m, 11 better, 9 worse); no contact, no switch (all with VFH+'s
+            ``s_max_sectors`` 6).
         bearing_feedforward: add the line of sight's turn rate from the target's estimated
             motion, ``omega_ff``, to the bearing PID (not while steering round an obstacle
             or searching).
@@ -191,7 +199,7 @@ class FollowParams:
     company_min_speed_mps: float = 0.25
     forward_distance: bool = False
     velocity_feedforward: bool = True
-    feedforward_along: str = "heading"
+    feedforward_along: str = "line_of_sight"
     bearing_feedforward: bool = True
     fresh_geometry: bool = True
     lead_time_s: float = 0.0

@@ -72,8 +72,11 @@ class VfhParams:
         certainty_max: cap on a cell's certainty (returns counted per cell) [1].
         tau_low: lower hysteresis threshold on H_k (below: free) [1].
         tau_high: upper hysteresis threshold on H_k (above: blocked) [1].
-        s_max_sectors: s_max, valleys this wide are wide [sectors]. 10 (50 deg; thesis 90,
-            which swung the robot far round the park's table: README, results).
+        s_max_sectors: s_max, valleys this wide are wide [sectors]. 6 (30 deg; thesis 90,
+            which swung the robot far round the park's table: README, results). At 10 the
+            robot still kept 25 deg off the table's enlarged edge: park, 20 variants, 1.172
+            -> 1.160 m, RMSE 0.333 -> 0.300 m (19 better); doorway RMSE 0.139 -> 0.130 m;
+            crowd the same, no contact. 8 was between (park RMSE 0.310 m).
         mu1: cost weight of the distance to the target direction [1].
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
@@ -94,7 +97,7 @@ class VfhParams:
     certainty_max: int = 3
     tau_low: float = 40.0
     tau_high: float = 80.0
-    s_max_sectors: int = 10
+    s_max_sectors: int = 6
     mu1: float = 5.0
     mu2: float = 2.0
     mu3: float = 2.0
