@@ -199,10 +199,11 @@ def test_feed_forward_along_the_line_of_sight_also_sets_the_braking_room():
                           target_forward_speed_mps=0.0, target_receding_speed_mps=1.2)
     assert 1.0 < cap < 1.2 + KP_D * (0.1 - E0_D)  # the cap binds
     np.testing.assert_allclose(v, cap)
-    v_heading, _, _ = follow_step(**common, memory=FollowMemory(), params=FollowParams(),
+    heading = FollowParams(feedforward_along="heading")
+    v_heading, _, _ = follow_step(**common, memory=FollowMemory(), params=heading,
                                   target_forward_speed_mps=1.2, target_receding_speed_mps=0.0)
     np.testing.assert_allclose(v_heading, cap)
-    v_heading, _, _ = follow_step(**common, memory=FollowMemory(), params=FollowParams(),
+    v_heading, _, _ = follow_step(**common, memory=FollowMemory(), params=heading,
                                   target_forward_speed_mps=0.0, target_receding_speed_mps=1.2)
     np.testing.assert_allclose(v_heading, KP_D * (0.1 - E0_D))  # no feed-forward
 

@@ -124,6 +124,7 @@ def test_one_update_matches_the_pure_law(case):
         steering_rad=inputs.get("steering", 0.0), free_way=inputs.get("free_way", 1.0) > 0.5,
         speed_factor=inputs.get("speed_factor", 1.0), memory=memory, params=dut.params,
         target_forward_speed_mps=vx * math.cos(h) + vy * math.sin(h),
+        target_receding_speed_mps=((x - xr) * vx + (y - yr) * vy) / math.hypot(x - xr, y - yr),
         line_of_sight_rate_radps=((x - xr) * vy - (y - yr) * vx) / ((x - xr) ** 2 + (y - yr) ** 2),
         range_m=math.hypot(x - xr, y - yr))
     np.testing.assert_allclose(command, [v, omega], rtol=1e-12, atol=1e-15)
@@ -135,14 +136,15 @@ def test_feed_forward_is_the_targets_velocity_along_the_heading():
     # robot's heading: forward speed 0.4 m/s.
     h = 0.3
     velocity = 0.8 * np.array([math.cos(h + math.pi / 3), math.sin(h + math.pi / 3)])
-    no_cap = FollowParams(braking_decel_mps2=0.0)  # the braking cap is tested apart
+    no_cap = FollowParams(braking_decel_mps2=0.0, feedforward_along="heading")  # no cap here
     dut, context = make(no_cap, distance_bearing=(1.0, 0.0),
                         target=(math.cos(h), math.sin(h), *velocity), pose=(0.0, 0.0, h))
     command, _ = update(dut, context)
     # The bearing feed-forward: the line of sight (1 m long) turns at the velocity's
     # component across it over the range, 0.8 sin(60 deg) / 1 m.
     np.testing.assert_allclose(command, [0.4, 0.8 * math.sin(math.pi / 3)], atol=1e-12)
-    dut, context = make(FollowParams(bearing_feedforward=False, braking_decel_mps2=0.0),
+    dut, context = make(FollowParams(bearing_feedforward=False, braking_decel_mps2=0.0,
+                                     feedforward_along="heading"),
                         distance_bearing=(1.0, 0.0),
                         target=(math.cos(h), math.sin(h), *velocity), pose=(0.0, 0.0, h))
     command, _ = update(dut, context)
@@ -159,7 +161,8 @@ def test_feed_forward_along_the_line_of_sight_is_the_targets_receding_speed():
     command, _ = update(dut, context)
     pid = p.distance_pid.kp * (2.0 - 1.0 - p.distance_pid.dead_band)
     np.testing.assert_allclose(command[0], (pid + 0.8) * math.cos(0.2), rtol=1e-12)
-    dut, context = make(FollowParams(braking_decel_mps2=0.0), distance_bearing=(0.0, 1.57),
+    heading = FollowParams(feedforward_along="heading", braking_decel_mps2=0.0)
+    dut, context = make(heading, distance_bearing=(0.0, 1.57),
                         free_way=0.0, steering=0.2, target=(0.0, 2.0, 0.0, 0.8),
                         pose=(0.0, 0.0, 0.0))
     command_heading, _ = update(dut, context)
@@ -215,6 +218,7 @@ def test_repeated_updates_match_iterating_the_pure_law():
         v, omega, memory = follow_step(distance_m=2.0, bearing_rad=0.2, status=TRACKING,
                                        steering_rad=0.0, free_way=True, speed_factor=1.0,
                                        memory=memory, params=p, target_forward_speed_mps=0.3,
+                                       target_receding_speed_mps=2.0 * 0.3 / math.hypot(2.0, 0.4),
                                        line_of_sight_rate_radps=-0.4 * 0.3 / (2.0**2 + 0.4**2),
                                        range_m=math.hypot(2.0, 0.4))
     np.testing.assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [v, omega])
