@@ -62,14 +62,16 @@ class FollowController(LeafSystem):
 
     Update every ``period_s`` from ``offset_s``:
     :func:`follower.control.follow_controller.follow_step` on the inputs. The target's
-    forward speed for the feed-forward is ``v_t . (cos h, sin h)`` from ``target_estimate``
-    and ``pose_estimate``; with ``params.fresh_geometry`` (the default) d and phi are
-    recomputed by eqs. 3.18-3.21 from the estimate extrapolated by ``lead_time_s`` and the
-    current pose, fresher than the tracker's ``target_distance_bearing`` (used as it is
-    otherwise). The bearing feed-forward is :func:`line_of_sight_rate` of the estimate. A
-    non-finite ``track_status`` counts as not tracking. State ``[v, omega]`` (the output: no
-    direct feedthrough) and
-    ``[I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]`` (the PID memory).
+    forward speed is ``v_t . (cos h, sin h)`` and her receding speed ``v_t . u`` (``u`` the
+    unit vector from the base to her) from ``target_estimate`` and ``pose_estimate``; the
+    feed-forward uses the one that ``params.feedforward_along`` names. With
+    ``params.fresh_geometry`` (the default) d and phi are recomputed by eqs. 3.18-3.21 from
+    the estimate extrapolated by ``lead_time_s`` and the current pose, fresher than the
+    tracker's ``target_distance_bearing`` (used as it is otherwise). The bearing
+    feed-forward is :func:`line_of_sight_rate` of the estimate. A non-finite
+    ``track_status`` counts as not tracking. State ``[v, omega]`` (the output: no direct
+    feedthrough) and ``[I_d, E_d, I_phi, E_phi, last_phi, active, search_turning]`` (the
+    PID memory).
     """
 
     def __init__(self, params: FollowParams | None = None):
