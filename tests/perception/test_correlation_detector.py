@@ -41,8 +41,10 @@ def test_score_equals_opencv_matchtemplate(real_data):
             ours = pearson(np.rot90(patch, k), dut.template)
             ref = cv2.matchTemplate(np.ascontiguousarray(np.rot90(patch, k)), dut.template,
                                     cv2.TM_CCOEFF_NORMED)[0, 0]
-            np.testing.assert_allclose(ours, ref, atol=1e-6)
-            np.testing.assert_allclose(all_four[k], ref, atol=1e-6)
+            # OpenCV sums in float32 (5.x differs from ours, in float64, by up to 2e-6 on a
+            # score of 0.06; 4.x by less than 1e-6): agreement to 1e-5 of a score in [-1, 1].
+            np.testing.assert_allclose(ours, ref, atol=1e-5)
+            np.testing.assert_allclose(all_four[k], ref, atol=1e-5)
 
 
 @pytest.mark.parametrize("marker_id", [23, 40, 98])
