@@ -73,10 +73,7 @@ class VfhParams:
         tau_low: lower hysteresis threshold on H_k (below: free) [1].
         tau_high: upper hysteresis threshold on H_k (above: blocked) [1].
         s_max_sectors: s_max, valleys this wide are wide [sectors]. 6 (30 deg; thesis 90,
-            which swung the robot far round the park's table: README, results). At 10 the
-            robot still kept 25 deg off the table's enlarged edge: park, 20 variants, 1.172
-            -> 1.160 m, RMSE 0.333 -> 0.300 m (19 better); doorway RMSE 0.139 -> 0.130 m;
-            crowd the same, no contact. 8 was between (park RMSE 0.310 m).
+            swung far round the park's table; 10, park RMSE 0.333 against 0.300 m: README).
         mu1: cost weight of the distance to the target direction [1].
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
