@@ -328,17 +328,18 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     if not facing:
         i_b = memory.bearing_integral
     v = v_pid
+    # The target's speed for the feed-forward and the braking room (feedforward_along).
+    v_t = target_forward_speed_mps
     along = params.feedforward_along
     if target_receding_speed_mps is not None and math.isfinite(target_receding_speed_mps) \
             and (along == "line_of_sight" or along == "detour" and not free_way):
-        target_forward_speed_mps = target_receding_speed_mps
+        v_t = target_receding_speed_mps
     if params.bearing_feedforward and free_way and not searching \
             and math.isfinite(line_of_sight_rate_radps):
         limit = b_gains.output_limit
         omega = min(limit, max(-limit, omega + line_of_sight_rate_radps))
-    if params.velocity_feedforward and math.isfinite(target_forward_speed_mps) \
-            and not searching:
-        v += max(0.0, target_forward_speed_mps)
+    if params.velocity_feedforward and math.isfinite(v_t) and not searching:
+        v += max(0.0, v_t)
     # Multiplicative limits (planner's speed factor, heading factor) scale the command...
     scale = min(1.0, max(0.0, speed_factor if math.isfinite(speed_factor) else 0.0)) \
         * max(0.0, math.cos(e_phi))
@@ -359,12 +360,12 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         # stop tau late, behind a target that itself needs v_t T / 2 to stop.
         a, tau = params.braking_decel_mps2, params.reaction_time_s
         room = e_d + params.braking_margin_m
-        v_t = max(0.0, target_forward_speed_mps)
-        if math.isfinite(v_t) and status == TrackStatus.TRACKING:
+        v_stop = max(0.0, v_t)
+        if math.isfinite(v_stop) and status == TrackStatus.TRACKING:
             if not in_company and params.target_stop_time_s > 0:
-                room += v_t * params.target_stop_time_s / 2.0
+                room += v_stop * params.target_stop_time_s / 2.0
             elif in_company and params.company_stop_decel_mps2 > 0:
-                room += v_t * v_t / (2.0 * params.company_stop_decel_mps2)
+                room += v_stop * v_stop / (2.0 * params.company_stop_decel_mps2)
         cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau if room > 0.0 else 0.0
         v_cap = min(v_cap, cap)
     v = min(v_cap, max(-params.max_reverse_mps, wanted))

@@ -1,5 +1,7 @@
 """FollowController LeafSystem: tracker + planner outputs in, (v, omega) command out."""
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
@@ -124,15 +126,12 @@ class FollowController(LeafSystem):
         forward = float(target[2] * np.cos(heading) + target[3] * np.sin(heading))
         target_xy = target[:2] + (target[2:] * p.lead_time_s if p.fresh_geometry else 0.0)
         range_m = float(np.hypot(target_xy[0] - pose[0], target_xy[1] - pose[1]))
-        receding = float(((target_xy[0] - pose[0]) * target[2]
-                          + (target_xy[1] - pose[1]) * target[3]) / range_m) \
-            if range_m > 1e-6 else forward
         if p.fresh_geometry and np.all(np.isfinite(target_xy)) and np.all(np.isfinite(pose)):
             d, phi = target_distance_bearing(target_xy, pose)
         v, omega, memory = follow_step(
             target_forward_speed_mps=forward, range_m=range_m, distance_m=float(d),
             target_speed_mps=float(np.hypot(target[2], target[3])),
-            target_receding_speed_mps=receding,
+            target_receding_speed_mps=receding_speed(target_xy, target[2:], pose),
             in_company=self._in_company(context, target[:2], pose[:2]),
             line_of_sight_rate_radps=line_of_sight_rate(target_xy, target[2:], pose),
             bearing_rad=float(phi),
@@ -175,6 +174,17 @@ def line_of_sight_rate(target_xy, target_velocity, pose) -> float:
     rate = (x_t * float(target_velocity[1]) - y_t * float(target_velocity[0])) / r2 \
         if r2 > 1e-6 else 0.0
     return rate if np.isfinite(rate) else 0.0
+
+
+def receding_speed(target_xy, target_velocity, pose) -> float:
+    """``v_t . u`` [m/s]: the target's velocity along the line of sight from the base, away
+    from it (``u`` the unit vector from the base to her); NaN when anything is non-finite or
+    the target is on the base (the follow law then uses her forward speed)."""
+    x_t, y_t = float(target_xy[0] - pose[0]), float(target_xy[1] - pose[1])
+    r = math.hypot(x_t, y_t)
+    if not r > 1e-6:
+        return math.nan
+    return (x_t * float(target_velocity[0]) + y_t * float(target_velocity[1])) / r
 
 
 def _status_value(value: float) -> int:

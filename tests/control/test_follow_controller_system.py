@@ -7,7 +7,11 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from follower.control.follow_controller import FollowMemory, FollowParams, follow_step
-from follower.control.follow_controller_system import FollowController, in_company
+from follower.control.follow_controller_system import (
+    FollowController,
+    in_company,
+    receding_speed,
+)
 from follower.conventions import TrackStatus
 from follower.perception.people_motion import PEOPLE_MOTION_SIZE, pack
 
@@ -167,6 +171,15 @@ def test_feed_forward_along_the_line_of_sight_is_the_targets_receding_speed():
                         pose=(0.0, 0.0, 0.0))
     command_heading, _ = update(dut, context)
     np.testing.assert_allclose(command_heading[0], pid * math.cos(0.2), rtol=1e-12)
+
+
+def test_receding_speed_is_the_velocity_along_the_line_of_sight():
+    # 3-4-5 triangle from the base at (1, 1): u = (0.6, 0.8).
+    np.testing.assert_allclose(receding_speed((4.0, 5.0), (1.0, 0.5), (1.0, 1.0, 2.0)),
+                               0.6 * 1.0 + 0.8 * 0.5)
+    assert receding_speed((4.0, 5.0), (-0.8, 0.6), (1.0, 1.0, 0.0)) == pytest.approx(0.0)
+    assert math.isnan(receding_speed((1.0, 1.0), (1.0, 0.0), (1.0, 1.0, 0.0)))  # on the base
+    assert math.isnan(receding_speed((math.nan, 1.0), (1.0, 0.0), (0.0, 0.0, 0.0)))
 
 
 def test_blocked_way_uses_the_range_from_the_estimates():
