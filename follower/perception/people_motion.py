@@ -8,13 +8,18 @@ from a passer-by walking another way, the candidates are placed in W with the ro
 
 * Two *snapshots* of the candidates in W are kept, taken ``window_s`` apart (the newer is
   replaced once it is a window old, so the older one is one to two windows old). A snapshot
-  is ``[time_s, count, x_0, y_0, x_1, y_1, ...]`` (:data:`SNAPSHOT_SIZE`).
-* A candidate's velocity is ``(p_now - p_then) / (t_now - t_then)`` against the nearest
-  candidate of the older snapshot, if that one is within ``max_speed_mps * dt`` (no one walks
-  faster); otherwise it is unknown (NaN: it has just appeared, or jumped).
-
-Over 0.3-0.6 s the lidar's centimetre noise gives about 0.05 m/s of velocity noise; a
-person changing pace or direction within the window reads as the average over it.
+  is ``[time_s, count, x_0, y_0, vx_0, vy_0, ...]`` (:data:`SNAPSHOT_SIZE`): each candidate
+  with its velocity at the time (NaN: unknown), measured against the snapshot before it.
+* A candidate's velocity is ``(p_now - p_then) / (t_now - t_then)`` against the candidate of
+  the older snapshot it is paired with; otherwise it is unknown (NaN: it has just appeared,
+  or jumped). The pairing is one to one and by the earlier candidates *predicted* to now
+  along their velocities (unknown: where they were), nearest pairs first
+  (:func:`velocities`): two walkers who cross each other within the window are each still
+  paired with themselves, not with where the other one was (crowd variant 15: erin,
+  crossing dan 1.5 m ahead of the robot, read dan's way at 2 m/s for half a second, and
+  walked into the robot's side). A pair must be within ``max_speed_mps * dt`` (no one walks
+  faster) and, for an earlier candidate of known velocity, within
+  :func:`deviation_gate_m` of its prediction (no one turns or stops harder).
 
 Port layout :data:`PEOPLE_MOTION_SIZE`: ``[count, x_0_m, y_0_m, vx_0_mps, vy_0_mps, ...]``,
 the candidates in the order of the detector's ``people`` vector, in W.
@@ -28,9 +33,15 @@ from follower.perception.lidar_people import MAX_CANDIDATES, pack_rows, unpack_r
 
 MOTION_FIELDS = 4  # x_m, y_m, vx_mps, vy_mps (in W)
 PEOPLE_MOTION_SIZE = 1 + MAX_CANDIDATES * MOTION_FIELDS
-SNAPSHOT_SIZE = 2 + 2 * MAX_CANDIDATES
+SNAPSHOT_SIZE = 2 + MOTION_FIELDS * MAX_CANDIDATES
 MAX_PERSON_SPEED_MPS = 2.5
 """No one walks faster: a nearest earlier candidate farther than this allows is someone else."""
+MAX_PERSON_ACCEL_MPS2 = 3.0
+"""No one changes velocity harder (the hardest stop people make, as the safety layer's
+``person_decel_mps2``)."""
+PAIRING_SLACK_M = 0.15
+"""The deviation gate's allowance for the lidar's noise and a velocity that is a window's
+average [m]."""
 
 
 def empty_snapshots() -> np.ndarray:
@@ -41,44 +52,90 @@ def empty_snapshots() -> np.ndarray:
 
 
 def snapshot(time_s: float, people_W) -> np.ndarray:
-    """One snapshot of the (finite) candidates, at most :data:`MAX_CANDIDATES`."""
-    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
-    kept = people_W[np.all(np.isfinite(people_W), axis=1)][:MAX_CANDIDATES]
+    """One snapshot of the candidates with finite positions, at most :data:`MAX_CANDIDATES`:
+    rows ``[x, y]`` (velocity unknown) or ``[x, y, vx, vy]``."""
+    rows = np.asarray(people_W, dtype=float)
+    rows = rows.reshape(-1, rows.shape[-1] if rows.ndim == 2 and rows.size else 2)
+    if rows.shape[1] == 2:
+        rows = np.c_[rows, np.full((len(rows), 2), np.nan)]
+    kept = rows[np.all(np.isfinite(rows[:, :2]), axis=1)][:MAX_CANDIDATES, :MOTION_FIELDS]
     out = np.zeros(SNAPSHOT_SIZE)
     out[:2] = time_s, len(kept)
-    out[2:2 + 2 * len(kept)] = kept.ravel()
+    out[2:2 + MOTION_FIELDS * len(kept)] = kept.ravel()
     return out
+
+
+def snapshot_rows(one: np.ndarray) -> np.ndarray:
+    """The (count, 4) ``[x, y, vx, vy]`` of one snapshot (NaN velocity: unknown)."""
+    count = int(min(max(one[1], 0), MAX_CANDIDATES)) if math.isfinite(one[1]) else 0
+    return np.asarray(one[2:2 + MOTION_FIELDS * count], dtype=float).reshape(-1, MOTION_FIELDS)
 
 
 def snapshot_points(one: np.ndarray) -> np.ndarray:
     """The (count, 2) candidates of one snapshot."""
-    count = int(min(max(one[1], 0), MAX_CANDIDATES)) if math.isfinite(one[1]) else 0
-    return np.asarray(one[2:2 + 2 * count], dtype=float).reshape(-1, 2)
+    return snapshot_rows(one)[:, :2]
 
 
 def roll(snapshots, time_s: float, people_W, window_s: float) -> np.ndarray:
     """The snapshots after a scan at ``time_s``: unchanged until the newer one is a window old,
-    then (newer, this scan)."""
+    then (newer, this scan), this scan's candidates with their velocities against the newer
+    (a window before)."""
     pair = np.asarray(snapshots, dtype=float).reshape(2, SNAPSHOT_SIZE)
-    if time_s - pair[1, 0] < window_s - 1e-9:
+    dt = time_s - pair[1, 0]
+    if dt < window_s - 1e-9:
         return pair.ravel().copy()
-    return np.r_[pair[1], snapshot(time_s, people_W)]
+    people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
+    v = velocities(people_W, snapshot_rows(pair[1]), dt) if math.isfinite(dt) \
+        else np.full_like(people_W, np.nan)
+    return np.r_[pair[1], snapshot(time_s, np.c_[people_W, v])]
+
+
+def deviation_gate_m(dt_s: float) -> float:
+    """How far [m] from its prediction along its velocity someone known to walk may be
+    ``dt_s`` later: :data:`PAIRING_SLACK_M` plus ``a dt^2 / 2`` at
+    :data:`MAX_PERSON_ACCEL_MPS2` (0.45 m over 0.45 s)."""
+    return PAIRING_SLACK_M + 0.5 * MAX_PERSON_ACCEL_MPS2 * dt_s * dt_s
 
 
 def velocities(now_W, earlier_W, dt_s: float,
                max_speed_mps: float = MAX_PERSON_SPEED_MPS) -> np.ndarray:
-    """(N, 2) velocities [m/s] in W of the candidates ``now_W``, each from the nearest of
-    ``earlier_W`` (``dt_s`` before) if one is within ``max_speed_mps * dt_s``; NaN (unknown)
-    otherwise."""
+    """(N, 2) velocities [m/s] in W of the candidates ``now_W``, each paired one to one with
+    a candidate of ``earlier_W`` (``dt_s`` before; rows ``[x, y]`` or ``[x, y, vx, vy]``,
+    NaN velocity unknown), NaN (unknown) for those left unpaired.
+
+    The earlier candidates are predicted to now along their velocities (unknown: they stay),
+    and the pairs are taken nearest first between the candidates and the predictions, each
+    candidate and each earlier one at most once. A pair must be within ``max_speed_mps *
+    dt_s`` of where the earlier one was and, if its velocity is known, within
+    :func:`deviation_gate_m` of its prediction. The velocity is the displacement from where
+    the earlier one was over ``dt_s``: the average over the window, not the prediction."""
     now_W = np.asarray(now_W, dtype=float).reshape(-1, 2)
-    earlier_W = np.asarray(earlier_W, dtype=float).reshape(-1, 2)
+    earlier = np.asarray(earlier_W, dtype=float)
+    earlier = earlier.reshape(-1, earlier.shape[-1] if earlier.ndim == 2 and earlier.size else 2)
     out = np.full_like(now_W, np.nan)
-    if len(now_W) == 0 or len(earlier_W) == 0 or not dt_s > 0.0:
+    if len(now_W) == 0 or len(earlier) == 0 or not dt_s > 0.0:
         return out
-    gaps = np.linalg.norm(now_W[:, None, :] - earlier_W[None, :, :], axis=2)
-    nearest = np.argmin(gaps, axis=1)
-    found = gaps[np.arange(len(now_W)), nearest] <= max_speed_mps * dt_s
-    out[found] = (now_W[found] - earlier_W[nearest[found]]) / dt_s
+    then = earlier[:, :2]
+    known = np.zeros(len(earlier), dtype=bool)
+    predicted = then.copy()
+    if earlier.shape[1] >= 4:
+        known = np.all(np.isfinite(earlier[:, 2:4]), axis=1)
+        predicted[known] += earlier[known, 2:4] * dt_s
+    moved = np.linalg.norm(now_W[:, None, :] - then[None, :, :], axis=2)
+    off = np.linalg.norm(now_W[:, None, :] - predicted[None, :, :], axis=2)
+    allowed = (moved <= max_speed_mps * dt_s) \
+        & ~(known[None, :] & (off > deviation_gate_m(dt_s)))
+    cost = np.where(allowed, off, np.inf)
+    paired_now = np.zeros(len(now_W), dtype=bool)
+    paired_then = np.zeros(len(earlier), dtype=bool)
+    for flat in np.argsort(cost, axis=None, kind="stable"):
+        i, j = divmod(int(flat), len(earlier))
+        if not np.isfinite(cost[i, j]):
+            break
+        if paired_now[i] or paired_then[j]:
+            continue
+        out[i] = (now_W[i] - then[j]) / dt_s
+        paired_now[i] = paired_then[j] = True
     return out
 
 
@@ -91,7 +148,7 @@ def motion(snapshots, time_s: float, people_W, window_s: float) -> np.ndarray:
     dt = time_s - older[0] if math.isfinite(time_s) else math.nan
     v = np.full_like(people_W, np.nan)
     if math.isfinite(dt) and window_s - 1e-9 <= dt <= 2.0 * window_s + 1e-6:
-        v = velocities(people_W, snapshot_points(older), dt)
+        v = velocities(people_W, snapshot_rows(older), dt)
     return np.c_[people_W, v]
 
 

@@ -22,6 +22,58 @@ def test_velocities_pair_each_with_the_nearest_earlier_one():
     assert np.all(np.isnan(pm.velocities(now, np.zeros((0, 2)), 0.2)))
 
 
+def test_two_walkers_who_cross_in_the_window_are_each_paired_with_themselves():
+    # Crowd variant 15: dan walks up B's y at 1.3 m/s, erin down it at 1.0 m/s, 0.3 m apart
+    # across; over 0.45 s they pass each other. Each one's nearest earlier candidate is
+    # the other one: nearest-neighbour pairing gave erin dan's way at ~2 m/s.
+    dt = 0.45
+    v_dan, v_erin = np.array([0.0, 1.3]), np.array([0.0, -1.0])
+    then = np.array([[0.0, -0.3, *v_dan], [0.3, 0.25, *v_erin]])
+    now = then[:, :2] + then[:, 2:] * dt
+    gaps = np.linalg.norm(now[:, None] - then[None, :, :2], axis=2)
+    assert np.all(np.argmin(gaps, axis=1) == [1, 0])  # the nearest is the other one
+    np.testing.assert_allclose(pm.velocities(now, then, dt), [v_dan, v_erin], atol=1e-12)
+    # Without their velocities the pairing is the nearest one, one to one.
+    v = pm.velocities(now, then[:, :2], dt)
+    np.testing.assert_allclose(v, (now - then[[1, 0], :2]) / dt)
+
+
+def test_pairs_are_one_to_one_nearest_first():
+    then = np.array([[1.0, 0.0]])
+    now = np.array([[1.3, 0.0], [1.1, 0.0]])  # a body seen as two candidates
+    v = pm.velocities(now, then, 0.5)
+    np.testing.assert_allclose(v[1], [0.2, 0.0])
+    assert np.all(np.isnan(v[0]))  # the earlier one is taken: unknown
+
+
+def test_someone_far_off_their_predicted_walk_is_not_paired():
+    dt = 0.4
+    then = np.array([[0.0, 0.0, 1.0, 0.0]])  # walking along x at 1 m/s
+    gate = pm.deviation_gate_m(dt)
+    assert gate == pytest.approx(pm.PAIRING_SLACK_M + 0.5 * pm.MAX_PERSON_ACCEL_MPS2 * dt**2)
+    inside = np.array([[0.4, gate - 0.01]])
+    outside = np.array([[0.4, gate + 0.01]])  # within 2.5 m/s of where they were
+    assert np.linalg.norm(outside) < pm.MAX_PERSON_SPEED_MPS * dt
+    np.testing.assert_allclose(pm.velocities(inside, then, dt), inside / dt)
+    assert np.all(np.isnan(pm.velocities(outside, then, dt)))
+    # Of unknown velocity, only the speed limit gates.
+    np.testing.assert_allclose(pm.velocities(outside, then[:, :2], dt), outside / dt)
+
+
+def test_a_rolled_snapshot_keeps_each_candidates_velocity():
+    snaps = pm.empty_snapshots()
+    walker = lambda t: np.array([[1.0 + 0.8 * t, 2.0], [5.0, 5.0]])  # noqa: E731
+    for k in range(7):  # scans every 0.1 s, window 0.3 s: rolls at 0, 0.3, 0.6
+        snaps = pm.roll(snaps, 0.1 * k, walker(0.1 * k), 0.3)
+    older, newer = (pm.snapshot_rows(one) for one in snaps.reshape(2, pm.SNAPSHOT_SIZE))
+    np.testing.assert_allclose(newer, np.c_[walker(0.6), [[0.8, 0.0], [0.0, 0.0]]],
+                               atol=1e-9)
+    np.testing.assert_allclose(older[:, 2:], [[0.8, 0.0], [0.0, 0.0]], atol=1e-9)
+    # The first snapshot had nothing before it: unknown.
+    first = pm.roll(pm.empty_snapshots(), 0.0, walker(0.0), 0.3).reshape(2, -1)[1]
+    assert np.all(np.isnan(pm.snapshot_rows(first)[:, 2:]))
+
+
 def test_snapshots_roll_once_a_window_and_motion_uses_the_older():
     snaps = pm.empty_snapshots()
     walker = lambda t: np.array([[1.0 + 0.8 * t, 2.0], [5.0, 5.0]])  # noqa: E731
