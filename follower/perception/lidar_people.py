@@ -54,6 +54,10 @@ class LidarPeopleParams:
         max_concavity_m: how far the middle of a cluster may lie behind its chord [m].
         motion_window_s: candidates' velocities are measured against a scan one to two of
             these back (:mod:`follower.perception.people_motion`) [s].
+        motion_carry: a candidate that scan does not pair keeps the velocity it had in the
+            scan before, if it pairs with itself there (someone seen again after being
+            hidden behind another walker; :func:`~follower.perception.people_motion.motion`).
+            Off: unknown for a window or two.
     """
 
     cluster_gap_m: float = 0.12
@@ -63,6 +67,7 @@ class LidarPeopleParams:
     max_width_m: float = 0.65
     max_concavity_m: float = 0.03
     motion_window_s: float = 0.3
+    motion_carry: bool = False
 
     def validate(self) -> None:
         """Raises ValueError naming the field; ranges: the gap, widths and concavity in

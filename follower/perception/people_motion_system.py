@@ -37,7 +37,7 @@ class PeopleMotion(LeafSystem):
       unknown). Direct feedthrough from ``people`` (and from ``pose_estimate`` until the
       first roll after a scan).
 
-    State: the two snapshots of :mod:`follower.perception.people_motion`, rolled once a scan
+    State: the snapshots of :mod:`follower.perception.people_motion`, rolled once a scan
     (``offset_s`` after it) and stamped with ``scan_time``; and the pose the scan was placed
     in W with, ``[scan_time_s, x_m, y_m, heading_rad]``, latched at the roll. Between scans
     the ``people`` input holds the last scan's candidates in B *as the robot stood then*:
@@ -49,14 +49,18 @@ class PeopleMotion(LeafSystem):
         lidar: the lidar's parameters (its rate).
         window_s: the snapshots' spacing [s].
         offset_s: when, after each scan, the snapshots roll [s] (less than a lidar period).
+        carry: a candidate of unknown velocity keeps the one it had in the scan before, if
+            it pairs with itself there (:func:`~follower.perception.people_motion.motion`).
     """
 
-    def __init__(self, lidar: LidarParams, window_s: float = 0.3, offset_s: float = 0.0):
+    def __init__(self, lidar: LidarParams, window_s: float = 0.3, offset_s: float = 0.0,
+                 carry: bool = False):
         super().__init__()
         if not (np.isfinite(window_s) and window_s > 0.0):
             raise ValueError(f"PeopleMotion: window_s must be > 0, got {window_s}")
         self._period = 1.0 / lidar.rate_hz
         self._window = float(window_s)
+        self._carry = bool(carry)
         self._people_input = self.DeclareVectorInputPort("people", BasicVector(PEOPLE_SIZE))
         self._scan_time_input = self.DeclareVectorInputPort("scan_time", BasicVector(1))
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate",
@@ -91,7 +95,7 @@ class PeopleMotion(LeafSystem):
         pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         discrete_state.get_mutable_vector(self._snapshots_index).SetFromVector(
             people_motion.roll(snapshots, scan_time, self._people_W(context, pose),
-                               self._window))
+                               self._window, self._carry))
         discrete_state.get_mutable_vector(self._scan_pose_index).SetFromVector(
             np.r_[scan_time, pose])
 
@@ -99,4 +103,4 @@ class PeopleMotion(LeafSystem):
         snapshots = context.get_discrete_state(self._snapshots_index).value()
         output.SetFromVector(people_motion.pack(people_motion.motion(
             snapshots, self._scan_time(context),
-            self._people_W(context, self._pose(context)), self._window)))
+            self._people_W(context, self._pose(context)), self._window, self._carry)))

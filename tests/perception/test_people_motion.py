@@ -65,12 +65,12 @@ def test_a_rolled_snapshot_keeps_each_candidates_velocity():
     walker = lambda t: np.array([[1.0 + 0.8 * t, 2.0], [5.0, 5.0]])  # noqa: E731
     for k in range(7):  # scans every 0.1 s, window 0.3 s: rolls at 0, 0.3, 0.6
         snaps = pm.roll(snaps, 0.1 * k, walker(0.1 * k), 0.3)
-    older, newer = (pm.snapshot_rows(one) for one in snaps.reshape(2, pm.SNAPSHOT_SIZE))
+    older, newer = (pm.snapshot_rows(one) for one in snaps.reshape(-1, pm.SNAPSHOT_SIZE)[:2])
     np.testing.assert_allclose(newer, np.c_[walker(0.6), [[0.8, 0.0], [0.0, 0.0]]],
                                atol=1e-9)
     np.testing.assert_allclose(older[:, 2:], [[0.8, 0.0], [0.0, 0.0]], atol=1e-9)
     # The first snapshot had nothing before it: unknown.
-    first = pm.roll(pm.empty_snapshots(), 0.0, walker(0.0), 0.3).reshape(2, -1)[1]
+    first = pm.roll(pm.empty_snapshots(), 0.0, walker(0.0), 0.3).reshape(pm.SNAPSHOTS, -1)[1]
     assert np.all(np.isnan(pm.snapshot_rows(first)[:, 2:]))
 
 
@@ -84,7 +84,7 @@ def test_snapshots_roll_once_a_window_and_motion_uses_the_older():
             np.testing.assert_allclose(m[:, :2], walker(t))
             np.testing.assert_allclose(m[:, 2:], [[0.8, 0.0], [0.0, 0.0]], atol=1e-9)
         snaps = pm.roll(snaps, t, walker(t), 0.3)
-    pair = snaps.reshape(2, pm.SNAPSHOT_SIZE)
+    pair = snaps.reshape(pm.SNAPSHOTS, pm.SNAPSHOT_SIZE)
     assert pair[1, 0] - pair[0, 0] == pytest.approx(0.3)
     # Before any snapshot is old enough: unknown.
     assert np.all(np.isnan(pm.motion(pm.empty_snapshots(), 0.0, walker(0.0), 0.3)[:, 2:]))
@@ -152,3 +152,37 @@ def test_between_scans_the_candidates_stay_where_the_scan_saw_them():
             np.testing.assert_allclose(m[0, :2], pillar_W + [0.015, 0.0], atol=1e-9)
             if k >= 3:
                 np.testing.assert_allclose(m[0, 2:], [0.0, 0.0], atol=1e-9)
+
+
+def test_carried_takes_the_velocity_of_the_pair_in_the_scan_before():
+    last = np.array([[1.0, 0.0, 1.0, 0.0],        # walking along x
+                     [3.0, 3.0, np.nan, np.nan]])  # unknown
+    now = np.array([[1.1, 0.01], [3.0, 3.02], [6.0, 0.0]])
+    v = pm.carried(now, last, 0.1)
+    np.testing.assert_allclose(v[0], [1.0, 0.0])
+    assert np.all(np.isnan(v[1:]))  # its pair's velocity is unknown; nobody near
+
+
+def hidden_walker_velocities(carry: bool) -> list[float]:
+    """A walker at 1.2 m/s along x, hidden (behind someone else) in the scan at 0.3 s, the
+    one the snapshots roll to then; scans every 0.1 s, a window of 0.3 s (rolls at 0, 0.3,
+    0.6, ...). The x-velocity given out at each scan from 0.4 s on, after its roll."""
+    snaps, out = pm.empty_snapshots(), []
+    for k in range(13):
+        t = 0.1 * k
+        seen = np.array([[1.0 + 1.2 * t, 2.0]]) if k != 3 else np.zeros((0, 2))
+        snaps = pm.roll(snaps, t, seen, 0.3, carry)
+        if k >= 4:
+            out.append(float(pm.motion(snaps, t, seen, 0.3, carry)[0, 2]))
+    return out
+
+
+def test_a_walker_seen_again_keeps_its_velocity_with_carry():
+    without, carried = hidden_walker_velocities(False), hidden_walker_velocities(True)
+    # At 0.4-0.5 s the older snapshot (0 s) has the walker; from the roll at 0.6 s to the
+    # one at 0.9 s the older one is the scan it was hidden in: unknown, ...
+    np.testing.assert_allclose(without[:2], 1.2)
+    assert np.all(np.isnan(without[2:5]))
+    np.testing.assert_allclose(without[5:], 1.2)
+    # ... and with carry it keeps the velocity it had in the scan before.
+    np.testing.assert_allclose(carried, 1.2)
