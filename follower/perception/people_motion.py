@@ -4,7 +4,7 @@ the ground, from one scan to a scan a while before.
 The lidar person detector (:mod:`follower.perception.lidar_people`) sees each scan on its
 own. To tell a walker from a pillar, someone crossing from someone standing, and the target
 from a passer-by walking another way, the candidates are placed in W with the robot's pose
-(odometry) and paired with the nearest candidate of an earlier scan:
+(odometry) and paired with a candidate of an earlier scan:
 
 * Two *snapshots* of the candidates in W are kept, taken ``window_s`` apart (the newer is
   replaced once it is a window old, so the older one is one to two windows old). A snapshot
@@ -14,19 +14,19 @@ from a passer-by walking another way, the candidates are placed in W with the ro
   the older snapshot it is paired with; otherwise it is unknown (NaN: it has just appeared,
   or jumped). The pairing is one to one and by the earlier candidates *predicted* to now
   along their velocities (unknown: where they were), nearest pairs first
-  (:func:`velocities`): two walkers who cross each other within the window are each still
+  (:func:`pairs`): two walkers who cross each other within the window are each still
   paired with themselves, not with where the other one was (crowd variant 15: erin,
   crossing dan 1.5 m ahead of the robot, read dan's way at 2 m/s for half a second, and
   walked into the robot's side). A pair must be within ``max_speed_mps * dt`` (no one walks
   faster) and, for an earlier candidate of known velocity, within
   :func:`deviation_gate_m` of its prediction (no one turns or stops harder).
-* With ``carry`` (:func:`motion`), a candidate the older snapshot does not pair keeps the
-  velocity it had in the scan before, if it pairs with itself there (its prediction, one
-  scan on): someone hidden behind another walker when the older snapshot was taken would
-  otherwise be of unknown velocity for a window or two after being seen again, and the
-  safety layer takes them for standing (crowd variant 15: erin, measured walking at the
-  robot's path 1.6 m ahead, then unknown for 0.3 s while the robot sped up from 0.7 to
-  1.1 m/s).
+* With ``carry`` (:func:`motion`; off by default, ``LidarPeopleParams.motion_carry``), a
+  candidate the older snapshot does not pair keeps the velocity it had in the scan before,
+  if it pairs with itself there (its prediction, one scan on). Someone hidden behind
+  another walker when the older snapshot was taken is otherwise of unknown velocity for a
+  window or two after being seen again, and the safety layer takes them for standing
+  (crowd variant 15: erin, measured walking at the robot's path 1.6 m ahead, then unknown
+  for 0.3 s while the robot sped up from 0.7 to 1.1 m/s).
 * The state is four snapshots (:func:`empty_snapshots`): the older and the newer, and the
   last two scans' candidates with the velocities given out for them (the carry's source).
 
@@ -44,7 +44,7 @@ MOTION_FIELDS = 4  # x_m, y_m, vx_mps, vy_mps (in W)
 PEOPLE_MOTION_SIZE = 1 + MAX_CANDIDATES * MOTION_FIELDS
 SNAPSHOT_SIZE = 2 + MOTION_FIELDS * MAX_CANDIDATES
 MAX_PERSON_SPEED_MPS = 2.5
-"""No one walks faster: a nearest earlier candidate farther than this allows is someone else."""
+"""No one walks faster: an earlier candidate farther than this allows is someone else."""
 MAX_PERSON_ACCEL_MPS2 = 3.0
 """No one changes velocity harder (the hardest stop people make, as the safety layer's
 ``person_decel_mps2``)."""

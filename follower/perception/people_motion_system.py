@@ -37,7 +37,7 @@ class PeopleMotion(LeafSystem):
       unknown). Direct feedthrough from ``people`` (and from ``pose_estimate`` until the
       first roll after a scan).
 
-    State: the snapshots of :mod:`follower.perception.people_motion`, rolled once a scan
+    State: the four snapshots of :mod:`follower.perception.people_motion`, rolled once a scan
     (``offset_s`` after it) and stamped with ``scan_time``; and the pose the scan was placed
     in W with, ``[scan_time_s, x_m, y_m, heading_rad]``, latched at the roll. Between scans
     the ``people`` input holds the last scan's candidates in B *as the robot stood then*:
