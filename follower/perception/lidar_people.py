@@ -58,6 +58,10 @@ class LidarPeopleParams:
             scan before, if it pairs with itself there (someone seen again after being
             hidden behind another walker; :func:`~follower.perception.people_motion.motion`).
             Off: unknown for a window or two.
+        motion_pairing: how a candidate is paired with an earlier scan's
+            (:func:`~follower.perception.people_motion.pairs`): "predicted" (one to one,
+            the earlier ones moved on along their velocities: two walkers who cross stay
+            themselves) or "nearest" (sessions 5-11: the nearest earlier one, whoever).
     """
 
     cluster_gap_m: float = 0.12
@@ -68,11 +72,15 @@ class LidarPeopleParams:
     max_concavity_m: float = 0.03
     motion_window_s: float = 0.3
     motion_carry: bool = False
+    motion_pairing: str = "predicted"
 
     def validate(self) -> None:
         """Raises ValueError naming the field; ranges: the gap, widths and concavity in
         [0, 5] m, ``gap_beams`` in [0, 50], ``min_points`` in [1, 100],
         ``motion_window_s`` in [0.01, 10] s."""
+        if self.motion_pairing not in ("predicted", "nearest"):
+            raise ValueError("LidarPeopleParams.motion_pairing must be 'predicted' or "
+                             f"'nearest', got {self.motion_pairing!r}")
         if not (math.isfinite(self.motion_window_s) and 0.01 <= self.motion_window_s <= 10.0):
             raise ValueError(f"LidarPeopleParams.motion_window_s must be in [0.01, 10], got "
                              f"{self.motion_window_s}")

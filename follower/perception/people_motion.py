@@ -86,20 +86,21 @@ def snapshot_points(one: np.ndarray) -> np.ndarray:
     return snapshot_rows(one)[:, :2]
 
 
-def roll(snapshots, time_s: float, people_W, window_s: float, carry: bool = False
-         ) -> np.ndarray:
+def roll(snapshots, time_s: float, people_W, window_s: float, carry: bool = False,
+         pairing: str = "predicted") -> np.ndarray:
     """The snapshots after a scan at ``time_s``: the older and the newer unchanged until the
     newer one is a window old, then (newer, this scan), this scan's candidates with their
     velocities against the newer (a window before); and the last two scans, this one with
     the velocities :func:`motion` gives it."""
     snaps = np.asarray(snapshots, dtype=float).reshape(SNAPSHOTS, SNAPSHOT_SIZE)
     people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
-    last = snapshot(time_s, motion(snaps, time_s, people_W, window_s, carry))
+    last = snapshot(time_s, motion(snaps, time_s, people_W, window_s, carry, pairing))
     out = snaps.copy()
     out[2:] = snaps[3], last
     dt = time_s - snaps[1, 0]
     if dt >= window_s - 1e-9:
-        v = velocities(people_W, snapshot_rows(snaps[1]), dt) if math.isfinite(dt) \
+        v = velocities(people_W, snapshot_rows(snaps[1]), dt, pairing=pairing) \
+            if math.isfinite(dt) \
             else np.full_like(people_W, np.nan)
         out[:2] = snaps[1], snapshot(time_s, np.c_[people_W, v])
     return out.ravel()
@@ -112,22 +113,36 @@ def deviation_gate_m(dt_s: float) -> float:
     return PAIRING_SLACK_M + 0.5 * MAX_PERSON_ACCEL_MPS2 * dt_s * dt_s
 
 
-def pairs(now_W, earlier_W, dt_s: float, max_speed_mps: float = MAX_PERSON_SPEED_MPS
-          ) -> np.ndarray:
+PAIRINGS = ("predicted", "nearest")
+"""How candidates are paired with an earlier scan's (:func:`pairs`)."""
+
+
+def pairs(now_W, earlier_W, dt_s: float, max_speed_mps: float = MAX_PERSON_SPEED_MPS,
+          pairing: str = "predicted") -> np.ndarray:
     """(N,) index into ``earlier_W`` (rows ``[x, y]`` or ``[x, y, vx, vy]``, NaN velocity
     unknown; ``dt_s`` before) of each candidate of ``now_W``'s pair, -1 if none.
 
-    The earlier candidates are predicted to now along their velocities (unknown: they stay),
-    and the pairs are taken nearest first between the candidates and the predictions, each
-    candidate and each earlier one at most once. A pair must be within ``max_speed_mps *
-    dt_s`` of where the earlier one was and, if its velocity is known, within
-    :func:`deviation_gate_m` of its prediction."""
+    "predicted": the earlier candidates are predicted to now along their velocities
+    (unknown: they stay), and the pairs are taken nearest first between the candidates and
+    the predictions, each candidate and each earlier one at most once. A pair must be within
+    ``max_speed_mps * dt_s`` of where the earlier one was and, if its velocity is known,
+    within :func:`deviation_gate_m` of its prediction. "nearest" (sessions 5-11): each
+    candidate pairs with the nearest earlier one within ``max_speed_mps * dt_s``, two
+    candidates with the same one if it is the nearest to both."""
+    if pairing not in PAIRINGS:
+        raise ValueError(f"people motion: pairing must be one of {PAIRINGS}, got {pairing!r}")
     now_W = np.asarray(now_W, dtype=float).reshape(-1, 2)
     earlier = _rows(earlier_W)
     out = np.full(len(now_W), -1, dtype=int)
     if len(now_W) == 0 or len(earlier) == 0 or not dt_s > 0.0:
         return out
     then = earlier[:, :2]
+    if pairing == "nearest":
+        gaps = np.linalg.norm(now_W[:, None, :] - then[None, :, :], axis=2)
+        nearest = np.argmin(gaps, axis=1)
+        found = gaps[np.arange(len(now_W)), nearest] <= max_speed_mps * dt_s
+        out[found] = nearest[found]
+        return out
     known = np.all(np.isfinite(earlier[:, 2:4]), axis=1)
     predicted = then + np.where(known[:, None], np.nan_to_num(earlier[:, 2:4]) * dt_s, 0.0)
     moved = np.linalg.norm(now_W[:, None, :] - then[None, :, :], axis=2)
@@ -148,25 +163,26 @@ def pairs(now_W, earlier_W, dt_s: float, max_speed_mps: float = MAX_PERSON_SPEED
 
 
 def velocities(now_W, earlier_W, dt_s: float,
-               max_speed_mps: float = MAX_PERSON_SPEED_MPS) -> np.ndarray:
+               max_speed_mps: float = MAX_PERSON_SPEED_MPS, pairing: str = "predicted"
+               ) -> np.ndarray:
     """(N, 2) velocities [m/s] in W of the candidates ``now_W``, each paired one to one with
     a candidate of ``earlier_W`` (:func:`pairs`), NaN (unknown) for those left unpaired. The
     velocity is the displacement from where the earlier one was over ``dt_s``: the average
     over the window, not the prediction."""
     now_W = np.asarray(now_W, dtype=float).reshape(-1, 2)
     then = _rows(earlier_W)[:, :2]
-    j = pairs(now_W, earlier_W, dt_s, max_speed_mps)
+    j = pairs(now_W, earlier_W, dt_s, max_speed_mps, pairing)
     out = np.full_like(now_W, np.nan)
     out[j >= 0] = (now_W[j >= 0] - then[j[j >= 0]]) / dt_s
     return out
 
 
-def carried(now_W, last_W, dt_s: float) -> np.ndarray:
+def carried(now_W, last_W, dt_s: float, pairing: str = "predicted") -> np.ndarray:
     """(N, 2): the velocity of each candidate's pair among ``last_W`` (the scan before,
     ``dt_s`` earlier; :func:`pairs`) if that one's velocity is known, NaN otherwise."""
     now_W = np.asarray(now_W, dtype=float).reshape(-1, 2)
     last = _rows(last_W)
-    j = pairs(now_W, last, dt_s)
+    j = pairs(now_W, last, dt_s, pairing=pairing)
     out = np.full_like(now_W, np.nan)
     out[j >= 0] = last[j[j >= 0], 2:4]
     return out
@@ -181,8 +197,8 @@ def _rows(rows) -> np.ndarray:
     return rows[:, :MOTION_FIELDS]
 
 
-def motion(snapshots, time_s: float, people_W, window_s: float, carry: bool = False
-           ) -> np.ndarray:
+def motion(snapshots, time_s: float, people_W, window_s: float, carry: bool = False,
+           pairing: str = "predicted") -> np.ndarray:
     """(N, 4) ``[x, y, vx, vy]`` in W of the candidates ``people_W`` seen at ``time_s``,
     velocities against the older snapshot if it is one to two windows (and a scan) old;
     with ``carry``, those left unknown keep their velocity of the last scan before
@@ -194,14 +210,14 @@ def motion(snapshots, time_s: float, people_W, window_s: float, carry: bool = Fa
     dt = time_s - older[0] if math.isfinite(time_s) else math.nan
     v = np.full_like(people_W, np.nan)
     if math.isfinite(dt) and window_s - 1e-9 <= dt <= 2.0 * window_s + 1e-6:
-        v = velocities(people_W, snapshot_rows(older), dt)
+        v = velocities(people_W, snapshot_rows(older), dt, pairing=pairing)
     unknown = np.isnan(v[:, 0])
     if carry and np.any(unknown) and math.isfinite(time_s):
         # The last scan before this one: after this scan's roll, the one before it.
         last = snaps[3] if snaps[3, 0] < time_s - 1e-9 else snaps[2]
         dt_last = time_s - last[0]
         if math.isfinite(dt_last) and 0.0 < dt_last <= window_s + 1e-6:
-            v[unknown] = carried(people_W, snapshot_rows(last), dt_last)[unknown]
+            v[unknown] = carried(people_W, snapshot_rows(last), dt_last, pairing)[unknown]
     return np.c_[people_W, v]
 
 

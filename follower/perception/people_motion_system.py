@@ -51,16 +51,22 @@ class PeopleMotion(LeafSystem):
         offset_s: when, after each scan, the snapshots roll [s] (less than a lidar period).
         carry: a candidate of unknown velocity keeps the one it had in the scan before, if
             it pairs with itself there (:func:`~follower.perception.people_motion.motion`).
+        pairing: how candidates pair with an earlier scan's, one of
+            :data:`~follower.perception.people_motion.PAIRINGS`.
     """
 
     def __init__(self, lidar: LidarParams, window_s: float = 0.3, offset_s: float = 0.0,
-                 carry: bool = False):
+                 carry: bool = False, pairing: str = "predicted"):
         super().__init__()
         if not (np.isfinite(window_s) and window_s > 0.0):
             raise ValueError(f"PeopleMotion: window_s must be > 0, got {window_s}")
         self._period = 1.0 / lidar.rate_hz
         self._window = float(window_s)
         self._carry = bool(carry)
+        if pairing not in people_motion.PAIRINGS:
+            raise ValueError(f"PeopleMotion: pairing must be one of {people_motion.PAIRINGS}, "
+                             f"got {pairing!r}")
+        self._pairing = pairing
         self._people_input = self.DeclareVectorInputPort("people", BasicVector(PEOPLE_SIZE))
         self._scan_time_input = self.DeclareVectorInputPort("scan_time", BasicVector(1))
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate",
@@ -95,7 +101,7 @@ class PeopleMotion(LeafSystem):
         pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         discrete_state.get_mutable_vector(self._snapshots_index).SetFromVector(
             people_motion.roll(snapshots, scan_time, self._people_W(context, pose),
-                               self._window, self._carry))
+                               self._window, self._carry, self._pairing))
         discrete_state.get_mutable_vector(self._scan_pose_index).SetFromVector(
             np.r_[scan_time, pose])
 
@@ -103,4 +109,5 @@ class PeopleMotion(LeafSystem):
         snapshots = context.get_discrete_state(self._snapshots_index).value()
         output.SetFromVector(people_motion.pack(people_motion.motion(
             snapshots, self._scan_time(context),
-            self._people_W(context, self._pose(context)), self._window, self._carry)))
+            self._people_W(context, self._pose(context)), self._window, self._carry,
+            self._pairing)))

@@ -186,3 +186,20 @@ def test_a_walker_seen_again_keeps_its_velocity_with_carry():
     np.testing.assert_allclose(without[5:], 1.2)
     # ... and with carry it keeps the velocity it had in the scan before.
     np.testing.assert_allclose(carried, 1.2)
+
+
+def test_nearest_pairing_is_the_old_rule():
+    """"nearest" (sessions 5-11): the nearest earlier one, even if another candidate has it
+    too, and crossing walkers swap."""
+    dt = 0.45
+    then = np.array([[0.0, -0.3, 0.0, 1.3], [0.3, 0.25, 0.0, -1.0]])
+    now = then[:, :2] + then[:, 2:] * dt
+    v = pm.velocities(now, then, dt, pairing="nearest")
+    np.testing.assert_allclose(v, (now - then[[1, 0], :2]) / dt)
+    one = np.array([[1.0, 0.0]])
+    v = pm.velocities([[1.3, 0.0], [1.1, 0.0]], one, 0.5, pairing="nearest")
+    np.testing.assert_allclose(v, [[0.6, 0.0], [0.2, 0.0]])
+    with pytest.raises(ValueError, match="pairing"):
+        pm.pairs(now, then, dt, pairing="hungarian")
+    with pytest.raises(ValueError, match="pairing"):
+        PeopleMotion(LidarParams(num_beams=36, rate_hz=10.0), pairing="hungarian")
