@@ -203,3 +203,11 @@ def test_nearest_pairing_is_the_old_rule():
         pm.pairs(now, then, dt, pairing="hungarian")
     with pytest.raises(ValueError, match="pairing"):
         PeopleMotion(LidarParams(num_beams=36, rate_hz=10.0), pairing="hungarian")
+
+
+def test_the_pairing_parameter_is_checked():
+    from follower.perception.lidar_people import LidarPeopleParams
+
+    LidarPeopleParams(motion_pairing="nearest").validate()
+    with pytest.raises(ValueError, match="motion_pairing"):
+        LidarPeopleParams(motion_pairing="hungarian").validate()
