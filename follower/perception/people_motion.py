@@ -90,13 +90,14 @@ def roll(snapshots, time_s: float, people_W, window_s: float, carry: bool = Fals
          pairing: str = "predicted") -> np.ndarray:
     """The snapshots after a scan at ``time_s``: the older and the newer unchanged until the
     newer one is a window old, then (newer, this scan), this scan's candidates with their
-    velocities against the newer (a window before); and the last two scans, this one with
-    the velocities :func:`motion` gives it."""
+    velocities against the newer (a window before); and, with ``carry``, the last two
+    scans, this one with the velocities :func:`motion` gives it."""
     snaps = np.asarray(snapshots, dtype=float).reshape(SNAPSHOTS, SNAPSHOT_SIZE)
     people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
-    last = snapshot(time_s, motion(snaps, time_s, people_W, window_s, carry, pairing))
     out = snaps.copy()
-    out[2:] = snaps[3], last
+    if carry:  # only the carry reads the last two scans: no second motion() per scan else
+        out[2:] = snaps[3], snapshot(time_s, motion(snaps, time_s, people_W, window_s,
+                                                    carry, pairing))
     dt = time_s - snaps[1, 0]
     if dt >= window_s - 1e-9:
         v = velocities(people_W, snapshot_rows(snaps[1]), dt, pairing=pairing) \
