@@ -204,3 +204,9 @@ def follower_status_line(status: float | None, distance_bearing: Sequence[float]
         return f"follower: {word}"
     d, phi = float(distance_bearing[0]), float(distance_bearing[1])
     return f"follower: {word}, {d:.2f} m, {math.degrees(phi):+.0f} deg"
+
+
+def sim_time_line(time_s: float) -> str:
+    """The page's last line: the simulated time [s], so that whoever drives can see how far
+    the simulation runs behind the wall clock (a test times its phases by it)."""
+    return f"sim time: {time_s:.1f} s"

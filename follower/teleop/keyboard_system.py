@@ -24,6 +24,7 @@ from follower.teleop.keyboard import (
     presses_since,
     quit_pressed,
     ramp_command,
+    sim_time_line,
     target_velocity,
 )
 
@@ -144,10 +145,12 @@ class MeshcatTeleopStatus(LeafSystem):
 
     Every ``period_s`` (a publish event; also on ``ForcedPublish``) the two lines of
     :func:`~follower.teleop.keyboard.leader_status_line` and
-    :func:`~follower.teleop.keyboard.follower_status_line` are shown as the labels of two
+    :func:`~follower.teleop.keyboard.follower_status_line` and the simulated time
+    (:func:`~follower.teleop.keyboard.sim_time_line`) are shown as the labels of three
     buttons at the bottom of the control panel (Meshcat has no text element; clicking them
-    does nothing). Only lines that changed are sent. The system has no state: what the page
-    shows is kept as a display cache, like a visualizer's.
+    does nothing). Only the lines from the first that changed are re-sent (the time, the
+    last line, changes at every refresh). The system has no state: what the page shows is
+    kept as a display cache, like a visualizer's.
     """
 
     def __init__(self, meshcat, period_s: float = 0.2):
@@ -177,17 +180,21 @@ class MeshcatTeleopStatus(LeafSystem):
         distance_bearing = (self._target_distance_bearing_input.Eval(context)
                             if self._target_distance_bearing_input.HasValue(context) else None)
         return [leader_status_line(command, target),
-                follower_status_line(status, distance_bearing)]
+                follower_status_line(status, distance_bearing),
+                sim_time_line(context.get_time())]
 
     def _publish(self, context):
         lines = self.lines(context)
         if lines == self._shown:
             return EventStatus.DidNothing()
-        # Buttons are listed in the order they were added: re-add both, so the leader's line
-        # stays above the follower's.
-        for line in self._shown:
+        # Buttons are listed in the order they were added: re-add every line from the first
+        # that changed, so the lines keep their order.
+        pairs = zip(self._shown, lines, strict=False)
+        first = next((i for i, (old, new) in enumerate(pairs) if old != new),
+                     min(len(self._shown), len(lines)))
+        for line in self._shown[first:]:
             self._meshcat.DeleteButton(line, strict=False)
-        for line in lines:
+        for line in lines[first:]:
             self._meshcat.AddButton(line)
         self._shown = lines
         return EventStatus.Succeeded()

@@ -37,7 +37,7 @@ SPEED_MPS = 0.75  # three "faster" presses of 0.25 m/s
 TURN_RADPS = 0.5  # two "turn left" presses of 0.25 rad/s
 DRIVING_WINDOW = (640, 480)  # [px]
 SCREENSHOT_WINDOW = (1000, 800)  # [px], the README's docs/teleop.png (1000 x 657 page)
-HOLD_S = 3.5  # wall time of each phase [s]
+HOLD_S = 3.5  # simulated time of each phase [s], read from the page's "sim time" line
 MAX_DURATION_S = 120.0  # a cap well beyond the ~25 s the presses take (a loaded machine)
 
 
@@ -103,6 +103,23 @@ def show(driver, line: str, timeout_s: float = 20.0) -> None:
     wait_for(lambda: line in panel_text(driver).splitlines(), timeout_s, f"{line!r} on the page")
 
 
+def page_sim_time(driver) -> float | None:
+    """The simulated time [s] the page shows (its "sim time: 12.3 s" line), None if none."""
+    line = next((x for x in panel_text(driver).splitlines() if x.startswith("sim time: ")),
+                None)
+    return None if line is None else float(line.split()[2])
+
+
+def hold(driver, duration_s: float, timeout_s: float = 90.0) -> None:
+    """Waits until the simulation, as the page shows it, is ``duration_s`` further on: the
+    phases last that long in simulated time however far the run falls behind real time (a
+    loaded machine)."""
+    wait_for(lambda: page_sim_time(driver) is not None, 20, "the sim time on the page")
+    start = page_sim_time(driver)
+    wait_for(lambda: (page_sim_time(driver) or 0.0) >= start + duration_s, timeout_s,
+             f"{duration_s} s of simulated time from {start} s")
+
+
 def press(driver, *keys):
     """Real key presses (WebDriver input, in one round trip)."""
     from selenium.webdriver.common.action_chains import ActionChains
@@ -152,27 +169,27 @@ def test_keys_in_the_page_drive_the_leader_and_the_robot_follows(tmp_path):
                       "turn right [right arrow]", "stop [space]"):
             assert label in text
 
-        # Each phase lasts HOLD_S of wall time from when the page shows the command reached
-        # (the page is refreshed from the simulation, which may run behind real time).
+        # Each phase lasts HOLD_S of simulated time from when the page shows the command
+        # reached (the simulation may run behind real time: the page shows its time).
         press(driver, Keys.ARROW_UP, Keys.ARROW_UP, "w")
         show(driver, f"leader: +{SPEED_MPS:.2f} m/s, +0.00 rad/s")
-        time.sleep(HOLD_S)
+        hold(driver, HOLD_S)
         press(driver, Keys.ARROW_LEFT, "a")
         # the page shows the leader's command and the follower's status while driving
         show(driver, f"leader: +{SPEED_MPS:.2f} m/s, +{TURN_RADPS:.2f} rad/s")
         live = wait_for(lambda: next((x for x in panel_text(driver).splitlines()
                                       if x.startswith("follower: tracking, ")), None),
                         20, "the follower's status on the page")
-        time.sleep(HOLD_S - 1.0)
+        hold(driver, HOLD_S - 1.0)
         # Rendering costs CPU (WebGL on SwiftShader) the real-time run needs: the window is
         # small while driving and screenshot-sized only for the screenshot.
         driver.set_window_size(*SCREENSHOT_WINDOW)
-        time.sleep(1.0)
+        hold(driver, 1.0)
         driver.save_screenshot(str(tmp_path / "teleop.png"))
         driver.set_window_size(*DRIVING_WINDOW)
         press(driver, Keys.SPACE)
         show(driver, "leader: +0.00 m/s, +0.00 rad/s")
-        time.sleep(HOLD_S)
+        hold(driver, HOLD_S)
         press(driver, "q")
         assert proc.wait(timeout=60) == 0
     finally:

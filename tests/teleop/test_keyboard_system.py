@@ -95,17 +95,29 @@ def test_status_lines_are_shown_and_only_resent_when_they_change(status_dut):
     dut.GetInputPort("target_distance_bearing").FixValue(context, [1.03, 0.1])
     dut.ForcedPublish(context)
     assert buttons.order == ["leader: +0.50 m/s, +0.25 rad/s",
-                             "follower: tracking, 1.03 m, +6 deg"]
+                             "follower: tracking, 1.03 m, +6 deg", "sim time: 0.0 s"]
     adds = buttons.adds
     dut.ForcedPublish(context)
     assert buttons.adds == adds
     dut.GetInputPort("track_status").FixValue(context, [float(TrackStatus.LOST)])
     dut.ForcedPublish(context)
     assert buttons.order == ["leader: +0.50 m/s, +0.25 rad/s",
-                             "follower: lost, 1.03 m, +6 deg"]
+                             "follower: lost, 1.03 m, +6 deg", "sim time: 0.0 s"]
+    assert buttons.adds == adds + 2  # the follower's line and the one after it
+
+
+def test_the_sim_time_is_the_last_line_and_alone_is_resent_as_time_goes_on(status_dut):
+    dut, context, buttons = status_dut
+    dut.ForcedPublish(context)
+    adds = buttons.adds
+    context.SetTime(12.34)
+    dut.ForcedPublish(context)
+    assert buttons.order == ["leader: +0.50 m/s, +0.25 rad/s", "follower: not following",
+                             "sim time: 12.3 s"]
+    assert buttons.adds == adds + 1
 
 
 def test_status_without_a_follower(status_dut):
     dut, context, buttons = status_dut
     dut.ForcedPublish(context)
-    assert buttons.order[-1] == "follower: not following"
+    assert buttons.order[1] == "follower: not following"
