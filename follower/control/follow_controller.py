@@ -116,6 +116,16 @@ class FollowParams:
             stop from any pace [s] (0: she may stop dead, and the robot then trails a
             0.8 m/s walker at 1.2 m). 0.9: people stop within a step or two, and brake
             harder the faster they walk.
+        stop_keeps_decel: once she slows, the braking cap assumes her stop keeps its
+            deceleration (False: a stop from any speed takes ``T``, so a person half-way
+            through a stop is given a fresh ``T`` from her present speed, ``v_t T / 2`` of
+            room, and the robot sees the stop late). With it, she stops in ``T`` from her
+            pace ``p`` (her recent top speed), at ``p / T``, and her room at her present
+            speed ``s`` is ``v_t T / 2 * min(1, s / p)``: the same behind a steady walker
+            (``s = p``), less and less as she slows down.
+        pace_decay_mps2: how fast her pace ``p`` follows her speed down [m/s^2]:
+            ``p = max(s, p - pace_decay_mps2 dt)`` each period. Slowing more gently than this
+            (for a turn) keeps ``p = s``; a stop (~1.3 m/s^2) leaves ``p`` behind.
         company_radius_m: with someone other than the target this close to the robot [m],
             the braking cap assumes the target stops as hard as people do
             (``company_stop_decel_mps2``; ``target_stop_time_s`` is not used): she stops
@@ -194,6 +204,8 @@ class FollowParams:
     braking_margin_m: float = 0.1
     target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.33
+    stop_keeps_decel: bool = False
+    pace_decay_mps2: float = 0.5
     company_radius_m: float = 2.0
     company_stop_decel_mps2: float = 3.0
     company_min_speed_mps: float = 0.25
@@ -227,6 +239,7 @@ class FollowParams:
             "company_radius_m": Range(0.0, 100.0),
             "company_min_speed_mps": Range(0.0, 10.0),
             "company_stop_decel_mps2": Range(0.0, 20.0),
+            "pace_decay_mps2": Range(0.0, 20.0),
             "period_s": Range(1e-3, 10.0),
             "offset_s": Range(0.0, 10.0),
         })
@@ -243,7 +256,7 @@ class FollowParams:
                      "braking_decel_mps2", "braking_margin_m", "lead_time_s", "offset_s",
                      "search_arrive_m", "coast_catch_up_mps", "target_stop_time_s",
                      "reaction_time_s", "company_radius_m", "company_min_speed_mps",
-                     "company_stop_decel_mps2"):
+                     "company_stop_decel_mps2", "pace_decay_mps2"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FollowParams.{name} must be >= 0, got {value}")
@@ -260,6 +273,7 @@ class FollowMemory:
     last_bearing_rad: float = 0.0
     active: bool = False  # False: the next PID step starts without a derivative kick
     search_turning: bool = False  # lost, arrived (or blocked): turning on the spot
+    target_pace_mps: float = 0.0  # her recent top speed (``stop_keeps_decel``)
 
 
 def follow_step(*, distance_m: float, bearing_rad: float, status: int,
@@ -355,6 +369,12 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         pace = target_forward_speed_mps if target_speed_mps is None else target_speed_mps
         pace = max(0.0, pace) if math.isfinite(pace) else 0.0
         v_cap = min(v_cap, max(params.search_speed_mps, pace + params.coast_catch_up_mps))
+    # Her pace: her recent top speed, following her speed down at pace_decay_mps2.
+    speed = target_forward_speed_mps if target_speed_mps is None else target_speed_mps
+    speed = max(0.0, speed) if math.isfinite(speed) else 0.0
+    pace = max(speed, memory.target_pace_mps - params.pace_decay_mps2 * dt) \
+        if status == TrackStatus.TRACKING else 0.0
+    slowed = min(1.0, speed / pace) if params.stop_keeps_decel and pace > 0.0 else 1.0
     if params.braking_decel_mps2 > 0:
         # Never faster than what can still stop short of (reference - margin), seeing the
         # stop tau late, behind a target that itself needs v_t T / 2 to stop.
@@ -363,7 +383,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         v_stop = max(0.0, v_t)
         if math.isfinite(v_stop) and status == TrackStatus.TRACKING:
             if not in_company and params.target_stop_time_s > 0:
-                room += v_stop * params.target_stop_time_s / 2.0
+                room += v_stop * params.target_stop_time_s / 2.0 * slowed
             elif in_company and params.company_stop_decel_mps2 > 0:
                 room += v_stop * v_stop / (2.0 * params.company_stop_decel_mps2)
         cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau if room > 0.0 else 0.0
@@ -381,5 +401,6 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     # search took the estimate.
     last_bearing = bearing_rad if status == TrackStatus.TRACKING else memory.last_bearing_rad
     memory = FollowMemory(distance_integral=i_d, distance_E=E_d, bearing_integral=i_b,
-                          bearing_E=E_b, last_bearing_rad=last_bearing, active=True)
+                          bearing_E=E_b, last_bearing_rad=last_bearing, active=True,
+                          target_pace_mps=pace)
     return v, omega, memory

@@ -478,6 +478,61 @@ def test_in_company_the_cap_assumes_she_stops_at_company_stop_decel(b):
         assert coast <= braking_cap(d - 1.0 + P.braking_margin_m) + 1e-12
 
 
+KEEPS = FollowParams(stop_keeps_decel=True)
+
+
+def test_behind_a_steady_walker_a_stop_that_keeps_its_deceleration_changes_nothing():
+    """At a steady pace (her speed is her pace) the cap is the same with and without
+    ``stop_keeps_decel``, step after step."""
+    for d, v_t in [(1.1, 1.2), (1.3, 0.9), (1.05, 0.5)]:
+        m_off = m_on = FollowMemory()
+        for _ in range(20):
+            v_off, _, m_off = step(d=d, forward=v_t, speed=v_t, memory=m_off)
+            v_on, _, m_on = step(d=d, forward=v_t, speed=v_t, memory=m_on, params=KEEPS)
+            assert v_on == v_off
+        assert m_on.target_pace_mps == v_t
+
+
+@pytest.mark.parametrize("slowed_to", [1.0, 0.75, 0.6])
+def test_half_way_through_a_stop_she_has_only_the_rest_of_it(slowed_to):
+    """Walking at her pace p, then slowing fast to s: her room is what is left of a stop
+    at p / T from s, ``s^2 T / (2 p)`` (``p`` decayed by one period). At the cap's speed the
+    robot then stops exactly ``margin`` inside the reference behind her if she keeps
+    braking at ``p / T``; the old rule (a fresh ``T`` from ``s``) gives her more room than
+    that and leaves the robot closer."""
+    pace, d, T = 1.2, 1.25, P.target_stop_time_s
+    memory = FollowMemory()
+    for _ in range(10):
+        _, _, memory = step(d=d, forward=pace, speed=pace, memory=memory, params=KEEPS)
+    v_on, _, after = step(d=d, forward=slowed_to, speed=slowed_to, memory=memory,
+                          params=KEEPS)
+    p = pace - KEEPS.pace_decay_mps2 * KEEPS.period_s
+    assert after.target_pace_mps == pytest.approx(p)
+    room = d - 1.0 + P.braking_margin_m + slowed_to * T / 2 * (slowed_to / p)
+    np.testing.assert_allclose(v_on, min(braking_cap(room), slowed_to + KP_D * (d - 1.0 - E0_D)))
+    assert braking_cap(room) < slowed_to + KP_D * (d - 1.0 - E0_D)  # the cap binds
+    np.testing.assert_allclose(stop_gap(d, v_on, slowed_to, p / T), 1.0 - P.braking_margin_m,
+                               atol=2e-3)
+    v_off, _, _ = step(d=d, forward=slowed_to, speed=slowed_to, memory=memory)
+    assert v_off > v_on
+    assert stop_gap(d, v_off, slowed_to, p / T) < 1.0 - P.braking_margin_m - 0.01
+
+
+def test_her_pace_follows_her_speed_up_at_once_down_at_the_decay_and_resets_unseen():
+    memory = FollowMemory()
+    for speed in (0.5, 1.3):
+        _, _, memory = step(forward=speed, speed=speed, memory=memory, params=KEEPS)
+        assert memory.target_pace_mps == speed
+    for k in range(1, 4):  # she stops dead: the pace comes down at the decay
+        _, _, memory = step(forward=0.0, speed=0.0, memory=memory, params=KEEPS)
+        assert memory.target_pace_mps == pytest.approx(1.3 - k * KEEPS.pace_decay_mps2
+                                                       * KEEPS.period_s)
+    _, _, memory = step(forward=0.0, speed=0.0, memory=memory, params=KEEPS, status=COASTING)
+    assert memory.target_pace_mps == 0.0
+    with pytest.raises(ValueError, match="pace_decay_mps2"):
+        FollowParams(pace_decay_mps2=-0.5).validate()
+
+
 def test_bearing_feed_forward_adds_the_line_of_sight_rate_only_while_the_way_is_free():
     memory = FollowMemory()
     _, omega, _ = follow_step(distance_m=1.0, bearing_rad=0.0, status=TRACKING,

@@ -50,7 +50,8 @@ def update(dut, context):
 
 def memory_vector(m: FollowMemory) -> np.ndarray:
     return np.array([m.distance_integral, m.distance_E, m.bearing_integral, m.bearing_E,
-                     m.last_bearing_rad, float(m.active), float(m.search_turning)])
+                     m.last_bearing_rad, float(m.active), float(m.search_turning),
+                     m.target_pace_mps])
 
 
 def test_ports_have_the_documented_names_and_sizes():
@@ -90,7 +91,7 @@ def test_default_state_is_zero_and_inactive():
     context = dut.CreateDefaultContext()
     assert context.num_discrete_state_groups() == 2
     np.testing.assert_allclose(context.get_discrete_state(0).CopyToVector(), [0, 0])
-    np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(), np.zeros(7))
+    np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(), np.zeros(8))
 
 
 CASES = {
@@ -128,6 +129,7 @@ def test_one_update_matches_the_pure_law(case):
         steering_rad=inputs.get("steering", 0.0), free_way=inputs.get("free_way", 1.0) > 0.5,
         speed_factor=inputs.get("speed_factor", 1.0), memory=memory, params=dut.params,
         target_forward_speed_mps=vx * math.cos(h) + vy * math.sin(h),
+        target_speed_mps=math.hypot(vx, vy),
         target_receding_speed_mps=((x - xr) * vx + (y - yr) * vy) / math.hypot(x - xr, y - yr),
         line_of_sight_rate_radps=((x - xr) * vy - (y - yr) * vx) / ((x - xr) ** 2 + (y - yr) ** 2),
         range_m=math.hypot(x - xr, y - yr))
