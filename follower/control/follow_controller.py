@@ -43,9 +43,11 @@ prediction may have walked on through a wall she stopped behind); ``v_t`` the tr
 forward speed.) In company (someone else walking near the robot: she may stop short for
 them) her term is the hardest stop people make, ``v_t^2 / (2 b)`` with
 ``b = company_stop_decel_mps2``, in place of ``v_t T / 2``. Behind a steady
-walker this sets the distance kept, ``1 + v^2 / (2 a) + v tau - v T / 2 - margin``: 1.0 m at
-0.8 m/s, 1.27 m at 1.3 m/s (a faster walker needs more room: her stop costs the robot
-``v tau`` more, and the robot brakes no harder than she does).
+walker this sets the distance kept, ``1 + v^2 / (2 a) + v tau - v T / 2 - margin``: 0.99 m at
+0.8 m/s, 1.03 m at 0.9 m/s, 1.27 m at 1.3 m/s (a faster walker needs more room: her stop
+costs the robot ``v tau`` more, and the robot brakes no harder than she does). Once she
+slows, ``stop_keeps_decel`` leaves her only the rest of a stop at the deceleration she
+began it with, so the robot brakes early enough with a shorter ``tau``.
 
 ``cos e_phi`` slows the robot while it turns towards a direction far off its heading (it
 would otherwise swing wide round obstacles). Status WAITING (nothing seen yet): stand still.
@@ -122,7 +124,8 @@ class FollowParams:
             room, and the robot sees the stop late). With it, she stops in ``T`` from her
             pace ``p`` (her recent top speed), at ``p / T``, and her room at her present
             speed ``s`` is ``v_t T / 2 * min(1, s / p)``: the same behind a steady walker
-            (``s = p``), less and less as she slows down.
+            (``s = p``), less and less as she slows down. The robot then brakes for her
+            stop earlier, and ``reaction_time_s`` can be shorter.
         pace_decay_mps2: how fast her pace ``p`` follows her speed down [m/s^2]:
             ``p = max(s, p - pace_decay_mps2 dt)`` each period. Slowing more gently than this
             (for a turn) keeps ``p = s``; a stop (~1.3 m/s^2) leaves ``p`` behind.
@@ -148,7 +151,10 @@ class FollowParams:
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop, the command a control period). 0.33 at
             the 20 Hz camera (0.4 at 10 Hz): person_stops, 10 variants at 20 Hz, closest
-            to her 0.898 m at 0.4, 0.855 m at 0.3 (target >= 0.85 in every run).
+            to her 0.898 m at 0.4, 0.855 m at 0.3 (target >= 0.85 in every run). 0.27
+            with ``stop_keeps_decel`` (session 13; person_stops, 20 variants, closest
+            0.864 -> 0.900 m with it at 0.33, 0.875 m at 0.27, 0.840 m at 0.22; park 1.147 ->
+            1.124 m at 0.27, better in 20 of 20).
         forward_distance: the distance error of a free way is the forward distance
             ``d = r cos(phi)`` (eqs. 3.20-3.21, the thesis) rather than the range ``r``. At a
             large bearing (she has turned a corner, or comes out from behind an obstacle the
@@ -203,8 +209,8 @@ class FollowParams:
     braking_decel_mps2: float = 1.4
     braking_margin_m: float = 0.1
     target_stop_time_s: float = 0.9
-    reaction_time_s: float = 0.33
-    stop_keeps_decel: bool = False
+    reaction_time_s: float = 0.27
+    stop_keeps_decel: bool = True
     pace_decay_mps2: float = 0.5
     company_radius_m: float = 2.0
     company_stop_decel_mps2: float = 3.0

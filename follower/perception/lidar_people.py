@@ -57,7 +57,10 @@ class LidarPeopleParams:
         motion_carry: a candidate that scan does not pair keeps the velocity it had in the
             scan before, if it pairs with itself there (someone seen again after being
             hidden behind another walker; :func:`~follower.perception.people_motion.motion`).
-            Off: unknown for a window or two.
+            Off: unknown for a window or two, and the safety layer takes them for standing.
+            On (session 13): crowd, 50 variants, runs with some intrusion 4 -> 1, mean abs
+            bearing 0.016 -> 0.011 rad, RMSE the same; park and doorway the same;
+            person_stops the same to the bit.
         motion_pairing: how a candidate is paired with an earlier scan's
             (:func:`~follower.perception.people_motion.pairs`): "predicted" (one to one,
             the earlier ones moved on along their velocities: two walkers who cross stay
@@ -71,7 +74,7 @@ class LidarPeopleParams:
     max_width_m: float = 0.65
     max_concavity_m: float = 0.03
     motion_window_s: float = 0.3
-    motion_carry: bool = False
+    motion_carry: bool = True
     motion_pairing: str = "predicted"
 
     def validate(self) -> None:

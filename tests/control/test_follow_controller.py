@@ -479,6 +479,7 @@ def test_in_company_the_cap_assumes_she_stops_at_company_stop_decel(b):
 
 
 KEEPS = FollowParams(stop_keeps_decel=True)
+FRESH_T = FollowParams(stop_keeps_decel=False)  # sessions 5-12: a fresh T from any speed
 
 
 def test_behind_a_steady_walker_a_stop_that_keeps_its_deceleration_changes_nothing():
@@ -487,13 +488,13 @@ def test_behind_a_steady_walker_a_stop_that_keeps_its_deceleration_changes_nothi
     for d, v_t in [(1.1, 1.2), (1.3, 0.9), (1.05, 0.5)]:
         m_off = m_on = FollowMemory()
         for _ in range(20):
-            v_off, _, m_off = step(d=d, forward=v_t, speed=v_t, memory=m_off)
+            v_off, _, m_off = step(d=d, forward=v_t, speed=v_t, memory=m_off, params=FRESH_T)
             v_on, _, m_on = step(d=d, forward=v_t, speed=v_t, memory=m_on, params=KEEPS)
             assert v_on == v_off
         assert m_on.target_pace_mps == v_t
 
 
-@pytest.mark.parametrize("slowed_to", [1.0, 0.75, 0.6])
+@pytest.mark.parametrize("slowed_to", [1.0, 0.85, 0.75])
 def test_half_way_through_a_stop_she_has_only_the_rest_of_it(slowed_to):
     """Walking at her pace p, then slowing fast to s: her room is what is left of a stop
     at p / T from s, ``s^2 T / (2 p)`` (``p`` decayed by one period). At the cap's speed the
@@ -513,7 +514,8 @@ def test_half_way_through_a_stop_she_has_only_the_rest_of_it(slowed_to):
     assert braking_cap(room) < slowed_to + KP_D * (d - 1.0 - E0_D)  # the cap binds
     np.testing.assert_allclose(stop_gap(d, v_on, slowed_to, p / T), 1.0 - P.braking_margin_m,
                                atol=2e-3)
-    v_off, _, _ = step(d=d, forward=slowed_to, speed=slowed_to, memory=memory)
+    v_off, _, _ = step(d=d, forward=slowed_to, speed=slowed_to, memory=memory,
+                       params=FRESH_T)
     assert v_off > v_on
     assert stop_gap(d, v_off, slowed_to, p / T) < 1.0 - P.braking_margin_m - 0.01
 
