@@ -44,7 +44,9 @@ and the raw returns behind the robot:
    all these speeds with the largest closest approach (standing still waits for someone
    walking into the robot's side: crowd variant 5, gus). A speed at which the robot passes
    in front of a walker (they pass behind the base) needs ``yield_front_margin_m`` more
-   gap, and its gap counts that much less in the last choice. With ``yield_veer_rad``
+   gap, and its gap counts that much less in the last choice (down to a touch; of speeds
+   that this ties, the largest true gap: crowd variant 41, someone closing in on the
+   robot's back, whom the command let in to 0.05 m while speeding up kept her off). With ``yield_veer_rad``
    (off by default: measured, it cost a contact in the crowd) the robot may instead veer
    behind walkers who all come from one side (:func:`yield_veer`).
 
@@ -220,7 +222,8 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     (they pass behind the base,
     :func:`~follower.control.safety_geometry.closest_approach`) must clear by
     ``yield_front_margin_m`` more, and its gap counts that much less in the last choice,
-    but never less than a touch (the footprint radius): of two contacts the lighter."""
+    but never less than a touch (the footprint radius): of two contacts the lighter; of
+    speeds equal by that count, the one with the largest gap without the margin."""
     if current_speed_mps is None or not math.isfinite(current_speed_mps):
         current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
@@ -234,16 +237,18 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
         return v_mps, True
     clearance = footprint_radius_m + params.yield_clearance_m
 
-    def worst_gap(u: float) -> float:
-        worst = math.inf
+    def worst_gap(u: float) -> tuple[float, float]:
+        """(the worst gap with the front margin, the worst gap without it)."""
+        worst, worst_raw = math.inf, math.inf
         for p, w in zip(people_B[walking], velocities_B[walking], strict=True):
             g, along = closest_approach(p, w, u, params.yield_horizon_s,
                                         from_speed_mps=current_speed_mps,
                                         decel_mps2=params.brake_decel_mps2)
+            worst_raw = min(worst_raw, g)
             if along < 0.0:  # passing in front: the margin, down to a touch at worst
                 g -= min(params.yield_front_margin_m, max(g - footprint_radius_m, 0.0))
             worst = min(worst, g)
-        return worst
+        return worst, worst_raw
 
     steps = params.yield_speed_steps
     candidates = list(np.linspace(v_mps, 0.0, steps))
@@ -258,9 +263,11 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     gaps = []
     for u in candidates:
         gaps.append(worst_gap(float(u)))
-        if gaps[-1] >= clearance:
+        if gaps[-1][0] >= clearance:
             return float(u), True
-    return float(candidates[int(np.argmax(gaps))]), False
+    # The largest gap with the margin; of equal ones (the margin takes passes in front down
+    # to a touch alike), the largest without it.
+    return float(candidates[max(range(len(gaps)), key=gaps.__getitem__)]), False
 
 
 def yield_veer(v_mps: float, yielded_mps: float, people_B, velocities_B,

@@ -389,6 +389,30 @@ def test_passing_in_front_of_a_walker_must_clear_by_the_front_margin():
     assert FOOT < approach(stop)[0] < clearance  # no contact, less room than asked
 
 
+def test_of_passes_in_front_that_the_margin_ties_the_robot_keeps_the_larger_gap():
+    """Crowd variant 41 at 12.41 s (session 13): fay walks the robot's way at 1.4 m/s and
+    across its back, 0.38 m from the base; alice is 1.55 m ahead. No speed clears fay; at
+    every speed she passes behind the base, and the front margin takes each of those gaps
+    down to a touch alike. Speeding up lets her fall back (0.382 m against 0.358 m at the
+    command): the tie goes to the larger true gap, not to the first speed tried (the
+    command, which let her close in to 0.05 m of the footprint)."""
+    people = [[-0.36, 0.13], [1.55, -0.0], [1.75, 2.35]]
+    velocities = [[1.27, -0.65], [0.99, -0.06], [-0.02, -0.99]]
+    foot = 0.309
+
+    def worst(u):
+        return min(closest_approach(p, w, u, P.yield_horizon_s, from_speed_mps=1.40,
+                                    decel_mps2=P.brake_decel_mps2)[0]
+                   for p, w in zip(people, velocities, strict=True))
+
+    u, clear = yield_clear(1.18, people, velocities, foot, P, current_speed_mps=1.40,
+                           max_speed_mps=1.58)
+    assert not clear and u > 1.18 + 0.1
+    assert worst(u) > worst(1.18) + 0.02
+    assert closest_approach(people[0], velocities[0], u, P.yield_horizon_s, 1.40,
+                            P.brake_decel_mps2)[1] < 0.0  # she passes behind the base
+
+
 def test_since_scan_b_moves_static_points_by_the_robots_drive_since_the_scan():
     np.testing.assert_allclose(since_scan_B([[1.0, 0.0], [0.0, 2.0]], 1.0, 0.0, 0.1),
                                [[0.9, 0.0], [-0.1, 2.0]])
