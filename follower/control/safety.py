@@ -46,9 +46,9 @@ and the raw returns behind the robot:
    in front of a walker (they pass behind the base) needs ``yield_front_margin_m`` more
    gap, and its gap counts that much less in the last choice (down to a touch; of speeds
    that this ties, the largest true gap: crowd variant 41, someone closing in on the
-   robot's back, whom the command let in to 0.05 m while speeding up kept her off). With ``yield_veer_rad``
-   (off by default: measured, it cost a contact in the crowd) the robot may instead veer
-   behind walkers who all come from one side (:func:`yield_veer`).
+   robot's back, whom the command let in to 0.05 m while speeding up kept her off). With
+   ``yield_veer_rad`` (off by default: measured, it cost a contact in the crowd) the robot
+   may instead veer behind walkers who all come from one side (:func:`yield_veer`).
 
 4. **Nothing behind when backing.** A command to back up (the follow law backs off to the
    reference when it ended too close) is cut to 0 unless the rear corridor is free of
