@@ -368,16 +368,15 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     v_cap = d_gains.output_limit
     if searching:
         v_cap = min(v_cap, params.search_speed_mps)
+    # Her speed |v_t| (the estimate's, whichever way she walks).
+    speed = target_forward_speed_mps if target_speed_mps is None else target_speed_mps
+    speed = max(0.0, speed) if math.isfinite(speed) else 0.0
     if status == TrackStatus.COASTING:
         # Unseen, the prediction drifts: keep pace with it (at its speed, whichever way it
         # goes: it may walk across the robot's heading round a corner), but do not race to
         # catch it up.
-        pace = target_forward_speed_mps if target_speed_mps is None else target_speed_mps
-        pace = max(0.0, pace) if math.isfinite(pace) else 0.0
-        v_cap = min(v_cap, max(params.search_speed_mps, pace + params.coast_catch_up_mps))
+        v_cap = min(v_cap, max(params.search_speed_mps, speed + params.coast_catch_up_mps))
     # Her pace: her recent top speed, following her speed down at pace_decay_mps2.
-    speed = target_forward_speed_mps if target_speed_mps is None else target_speed_mps
-    speed = max(0.0, speed) if math.isfinite(speed) else 0.0
     pace = max(speed, memory.target_pace_mps - params.pace_decay_mps2 * dt) \
         if status == TrackStatus.TRACKING else 0.0
     slowed = min(1.0, speed / pace) if params.stop_keeps_decel and pace > 0.0 else 1.0

@@ -40,6 +40,11 @@ CANDIDATE_FIELDS = 3  # x_m, y_m, width_m (in B)
 PEOPLE_SIZE = 1 + MAX_CANDIDATES * CANDIDATE_FIELDS
 
 
+PAIRINGS = ("predicted", "nearest")
+"""How a candidate is paired with an earlier scan's
+(:func:`follower.perception.people_motion.pairs`; ``LidarPeopleParams.motion_pairing``)."""
+
+
 @dataclass(kw_only=True)
 class LidarPeopleParams:
     """Parameters of the lidar person detector.
@@ -81,9 +86,9 @@ class LidarPeopleParams:
         """Raises ValueError naming the field; ranges: the gap, widths and concavity in
         [0, 5] m, ``gap_beams`` in [0, 50], ``min_points`` in [1, 100],
         ``motion_window_s`` in [0.01, 10] s."""
-        if self.motion_pairing not in ("predicted", "nearest"):
-            raise ValueError("LidarPeopleParams.motion_pairing must be 'predicted' or "
-                             f"'nearest', got {self.motion_pairing!r}")
+        if self.motion_pairing not in PAIRINGS:
+            raise ValueError(f"LidarPeopleParams.motion_pairing must be one of {PAIRINGS}, "
+                             f"got {self.motion_pairing!r}")
         if not (math.isfinite(self.motion_window_s) and 0.01 <= self.motion_window_s <= 10.0):
             raise ValueError(f"LidarPeopleParams.motion_window_s must be in [0.01, 10], got "
                              f"{self.motion_window_s}")

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from follower.perception.lidar_people import MAX_CANDIDATES, pack_rows, unpack_rows
+from follower.perception.lidar_people import MAX_CANDIDATES, PAIRINGS, pack_rows, unpack_rows
 
 MOTION_FIELDS = 4  # x_m, y_m, vx_mps, vy_mps (in W)
 PEOPLE_MOTION_SIZE = 1 + MAX_CANDIDATES * MOTION_FIELDS
@@ -112,10 +112,6 @@ def deviation_gate_m(dt_s: float) -> float:
     ``dt_s`` later: :data:`PAIRING_SLACK_M` plus ``a dt^2 / 2`` at
     :data:`MAX_PERSON_ACCEL_MPS2` (0.45 m over 0.45 s)."""
     return PAIRING_SLACK_M + 0.5 * MAX_PERSON_ACCEL_MPS2 * dt_s * dt_s
-
-
-PAIRINGS = ("predicted", "nearest")
-"""How candidates are paired with an earlier scan's (:func:`pairs`)."""
 
 
 def pairs(now_W, earlier_W, dt_s: float, max_speed_mps: float = MAX_PERSON_SPEED_MPS,
