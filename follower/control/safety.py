@@ -46,7 +46,10 @@ and the raw returns behind the robot:
    in front of a walker (they pass behind the base) needs ``yield_front_margin_m`` more
    gap, and its gap counts that much less in the last choice (down to a touch; of speeds
    that this ties, the largest true gap: crowd variant 41, someone closing in on the
-   robot's back, whom the command let in to 0.05 m while speeding up kept her off). With
+   robot's back, whom the command let in to 0.05 m while speeding up kept her off; of
+   speeds still tied, someone already inside the clearance whom no speed takes nearer,
+   the least time and depth inside it, :func:`~follower.control.safety_geometry.
+   shortfall_s`: the one that opens the gap soonest). With
    ``yield_veer_rad`` (off by default: measured, it cost a contact in the crowd) the robot
    may instead veer behind walkers who all come from one side (:func:`yield_veer`).
 
@@ -79,6 +82,7 @@ from follower.control.safety_geometry import (
     closest_approach,
     closest_gap,
     in_corridor,
+    shortfall_s,
 )
 from follower.conventions import rotation_2d
 
@@ -223,7 +227,9 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     :func:`~follower.control.safety_geometry.closest_approach`) must clear by
     ``yield_front_margin_m`` more, and its gap counts that much less in the last choice,
     but never less than a touch (the footprint radius): of two contacts the lighter; of
-    speeds equal by that count, the one with the largest gap without the margin."""
+    speeds equal by that count, the one with the largest gap without the margin; of speeds
+    equal by both (the gap now is every speed's closest), the one with the least
+    :func:`~follower.control.safety_geometry.shortfall_s` summed over the walkers."""
     if current_speed_mps is None or not math.isfinite(current_speed_mps):
         current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
@@ -266,8 +272,21 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
         if gaps[-1][0] >= clearance:
             return float(u), True
     # The largest gap with the margin; of equal ones (the margin takes passes in front down
-    # to a touch alike), the largest without it.
-    return float(candidates[max(range(len(gaps)), key=gaps.__getitem__)]), False
+    # to a touch alike), the largest without it; of those (someone already inside the
+    # clearance whom no speed takes nearer: every speed's closest gap is the gap now), the
+    # least time-and-depth inside it (crowd variant 41: fay crossing the robot's back).
+    best = max(gaps)
+    tied = [k for k, g in enumerate(gaps) if g == best]
+    if len(tied) == 1:
+        return float(candidates[tied[0]]), False
+
+    def inside(u: float) -> float:
+        return sum(shortfall_s(p, w, u, params.yield_horizon_s, clearance,
+                               from_speed_mps=current_speed_mps,
+                               decel_mps2=params.brake_decel_mps2)
+                   for p, w in zip(people_B[walking], velocities_B[walking], strict=True))
+
+    return float(candidates[min(tied, key=lambda k: inside(float(candidates[k])))]), False
 
 
 def yield_veer(v_mps: float, yielded_mps: float, people_B, velocities_B,

@@ -4,7 +4,8 @@ geometry for :mod:`follower.control.safety`, all in the robot's frame B: x ahead
 * :func:`in_corridor`, :func:`nearest_ahead`: the straight corridor ahead of (or behind)
   the base.
 * :func:`closest_approach`, :func:`closest_gap`, :func:`meets`: the closest approach of a
-  person walking straight and the robot driving straight on (closed form).
+  person walking straight and the robot driving straight on (closed form);
+  :func:`shortfall_s`, how deep and how long inside a clearance (sampled).
 * :func:`arc_contact_m`: how far the footprint goes along an arc before it touches a return.
 * :func:`since_scan_B`, :func:`returns_now_B`: a scan's points where they are now, the robot
   (and the walkers) having moved on since it was taken.
@@ -70,6 +71,30 @@ def closest_approach(person_B, velocity_B, speed_mps: float, horizon_s: float,
     closest = p + rel * tau
     gap = float(np.hypot(closest[0], closest[1]))
     return (gap, float(closest[0])) if gap < best else (best, along)
+
+
+def shortfall_s(person_B, velocity_B, speed_mps: float, horizon_s: float,
+                clearance_m: float, from_speed_mps: float | None = None,
+                decel_mps2: float = math.inf, step_s: float = 0.02) -> float:
+    """``integral over [0, horizon_s] of max(0, clearance_m - gap(tau)) d tau`` [m s]: how
+    deep and how long the person is inside ``clearance_m`` of the base, both moving as in
+    :func:`closest_approach` (sampled every ``step_s``, trapezoidal). Two speeds that leave
+    the same closest gap (someone already inside the clearance, whom no speed takes
+    nearer) differ here: the one that opens the gap sooner has less."""
+    p = np.asarray(person_B, dtype=float)
+    w = np.asarray(velocity_B, dtype=float)
+    tau = np.linspace(0.0, horizon_s, int(math.ceil(horizon_s / step_s)) + 1)
+    x = speed_mps * tau
+    if from_speed_mps is not None and from_speed_mps != speed_mps and decel_mps2 < math.inf:
+        braking = min(abs(from_speed_mps - speed_mps) / decel_mps2, horizon_s)
+        accel = math.copysign(decel_mps2, speed_mps - from_speed_mps)
+        during = np.minimum(tau, braking)
+        x = from_speed_mps * during + 0.5 * accel * during**2 \
+            + speed_mps * np.maximum(tau - braking, 0.0)
+    gaps = np.hypot(p[0] + w[0] * tau - x, p[1] + w[1] * tau)
+    short = np.maximum(clearance_m - gaps, 0.0)
+    return float(np.sum((short[1:] + short[:-1]) * np.diff(tau)) / 2.0) if len(tau) > 1 \
+        else 0.0
 
 
 def closest_gap(person_B, velocity_B, speed_mps: float, horizon_s: float,

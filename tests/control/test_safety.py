@@ -26,6 +26,7 @@ from follower.control.safety_geometry import (
     meets,
     nearest_ahead,
     returns_now_B,
+    shortfall_s,
     since_scan_B,
 )
 
@@ -411,6 +412,51 @@ def test_of_passes_in_front_that_the_margin_ties_the_robot_keeps_the_larger_gap(
     assert worst(u) > worst(1.18) + 0.02
     assert closest_approach(people[0], velocities[0], u, P.yield_horizon_s, 1.40,
                             P.brake_decel_mps2)[1] < 0.0  # she passes behind the base
+
+
+def test_shortfall_is_depth_times_time_inside_the_clearance_in_closed_form():
+    """Both standing, 0.2 m inside: 0.2 m for the whole horizon. Walking straight away
+    from the base at s from 0.2 m inside: the triangle (0.2)^2 / (2 s). Never inside: 0."""
+    assert shortfall_s([0.4, 0.0], [0.0, 0.0], 0.0, 1.5, 0.6) == pytest.approx(0.3)
+    assert shortfall_s([-0.4, 0.0], [-0.5, 0.0], 0.0, 1.5, 0.6) \
+        == pytest.approx(0.04 / 1.0, abs=1e-3)
+    assert shortfall_s([0.0, 2.0], [0.0, 0.5], 0.3, 1.5, 0.6) == 0.0
+    # The robot driving away from someone behind it opens the gap as she does.
+    assert shortfall_s([-0.4, 0.0], [0.0, 0.0], 0.5, 1.5, 0.6) \
+        == pytest.approx(0.04 / 1.0, abs=1e-3)
+    # Braking from 1 m/s to 0 at 2 m/s^2 away from her, against driving on at 1 m/s.
+    braking = shortfall_s([-0.4, 0.0], [0.0, 0.0], 0.0, 1.5, 0.6, from_speed_mps=1.0,
+                          decel_mps2=2.0)
+    assert braking > shortfall_s([-0.4, 0.0], [0.0, 0.0], 1.0, 1.5, 0.6)
+    # x(t) = t - t^2 for t < 0.5 (she is left behind up to 0.25 m): 0.2 m inside is
+    # left at t = 0.2764 (t - t^2 = 0.2); integral of (0.2 - t + t^2) from 0 to it.
+    t1 = (1.0 - math.sqrt(0.2)) / 2.0
+    assert braking == pytest.approx(0.2 * t1 - t1**2 / 2 + t1**3 / 3, abs=1e-3)
+
+
+def test_of_speeds_that_all_leave_the_gap_now_the_robot_takes_the_one_that_opens_it():
+    """Crowd variant 41 at 12.55 s (session 14): fay, 0.39 m behind the base, walks across
+    its back at (1.34, -0.67) m/s; the robot, at 1.41 m/s, is slowing to the follow law's
+    1.06. At every speed up to 1.6 the closest gap is the gap now (she moves across more
+    than along), so all tie, with the margin and without it; the tie went to the first
+    speed tried, the command, and she stayed inside the clearance for 0.8 s more. Now the
+    tie goes to the least time and depth inside it."""
+    people = [[-0.385, 0.033], [1.459, 0.021], [1.514, 2.261], [-3.748, -3.456]]
+    velocities = [[1.339, -0.667], [1.013, -0.004], [0.044, -0.983], [-0.108, -0.988]]
+    foot, now = 0.309, 1.413
+    clearance = foot + P.yield_clearance_m
+    for u in np.linspace(0.0, 1.6, 17):  # the tie: every speed's closest gap is the gap now
+        assert closest_gap(people[0], velocities[0], u, P.yield_horizon_s, now,
+                           P.brake_decel_mps2) == pytest.approx(math.hypot(*people[0]))
+    u, clear = yield_clear(1.058, people, velocities, foot, P, current_speed_mps=now,
+                           max_speed_mps=1.6)
+    assert not clear and u > 1.4
+
+    def inside(speed):
+        return shortfall_s(people[0], velocities[0], speed, P.yield_horizon_s, clearance,
+                           from_speed_mps=now, decel_mps2=P.brake_decel_mps2)
+
+    assert inside(u) < 0.5 * inside(1.058)
 
 
 def test_since_scan_b_moves_static_points_by_the_robots_drive_since_the_scan():
