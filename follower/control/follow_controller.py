@@ -148,6 +148,9 @@ class FollowParams:
             1.42 -> 1.32 m on 10 variants (the flowers, the trunk, the pillar and carol
             standing by the tree had made the robot keep a dead stop's room), the crowd the
             same.
+        company_unknown_velocity: a candidate of unknown velocity (not paired with an
+            earlier scan: just seen, or flickering in and out of the person detector) is
+            company. False: only someone measured walking is.
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop, the command a control period). 0.33 at
             the 20 Hz camera (0.4 at 10 Hz): person_stops, 10 variants at 20 Hz, closest
@@ -215,6 +218,7 @@ class FollowParams:
     company_radius_m: float = 2.0
     company_stop_decel_mps2: float = 3.0
     company_min_speed_mps: float = 0.25
+    company_unknown_velocity: bool = True
     forward_distance: bool = False
     velocity_feedforward: bool = True
     feedforward_along: str = "line_of_sight"

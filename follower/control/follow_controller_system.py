@@ -111,7 +111,8 @@ class FollowController(LeafSystem):
         people = unpack(self._people_motion_input.Eval(context))
         return in_company(people[:, :2], target_xy, robot_xy, self._params.company_radius_m,
                           velocities_W=people[:, 2:4],
-                          min_speed_mps=self._params.company_min_speed_mps)
+                          min_speed_mps=self._params.company_min_speed_mps,
+                          unknown_counts=self._params.company_unknown_velocity)
 
     def _update(self, context, discrete_state):
         d, phi = self._target_distance_bearing_input.Eval(context)
@@ -149,18 +150,19 @@ class FollowController(LeafSystem):
 
 def in_company(people_W, target_xy, robot_xy, radius_m: float,
                target_radius_m: float = COMPANY_TARGET_RADIUS_M, *, velocities_W=None,
-               min_speed_mps: float = 0.0) -> bool:
+               min_speed_mps: float = 0.0, unknown_counts: bool = True) -> bool:
     """Whether a candidate other than the target (farther than ``target_radius_m`` from
     its estimate) is within ``radius_m`` of the robot and, with ``velocities_W`` ((N, 2),
     NaN rows unknown), moving at ``min_speed_mps`` or more or of unknown velocity (a pillar,
-    a tree trunk or someone standing by the path does not cross her way)."""
+    a tree trunk or someone standing by the path does not cross her way; with
+    ``unknown_counts`` False, only those measured walking count)."""
     people_W = np.asarray(people_W, dtype=float).reshape(-1, 2)
     if radius_m <= 0.0 or len(people_W) == 0:
         return False
     near = np.hypot(*(people_W - np.asarray(robot_xy, dtype=float)).T) <= radius_m
     if velocities_W is not None and min_speed_mps > 0.0:
         speed = np.hypot(*np.asarray(velocities_W, dtype=float).reshape(-1, 2).T)
-        near &= ~(speed < min_speed_mps)  # NaN (unknown) stays in
+        near &= ~(speed < min_speed_mps) if unknown_counts else speed >= min_speed_mps
     if np.all(np.isfinite(target_xy)):
         near &= np.hypot(*(people_W - np.asarray(target_xy, dtype=float)).T) > target_radius_m
     return bool(np.any(near))
