@@ -126,6 +126,13 @@ class FollowParams:
             speed ``s`` is ``v_t T / 2 * min(1, s / p)``: the same behind a steady walker
             (``s = p``), less and less as she slows down. The robot then brakes for her
             stop earlier, and ``reaction_time_s`` can be shorter.
+        coast_room: while coasting, the braking cap leaves her the room of a stop that began
+            when she was last seen, less what the prediction has walked on since:
+            ``v_t max(0, h - c)`` after ``c`` seconds of coast, with ``h`` her stop's
+            ``T / 2 * min(1, s / p)`` (alone) or ``v_t / (2 b)`` (in company), so the room
+            falls from the tracked one to none over ``h`` (False: none from the first coasting
+            step: she may have stopped dead where the prediction is). Her pace is kept
+            through the coast.
         pace_decay_mps2: how fast her pace ``p`` follows her speed down [m/s^2]:
             ``p = max(s, p - pace_decay_mps2 dt)`` each period. Slowing more gently than this
             (for a turn) keeps ``p = s``; a stop (~1.3 m/s^2) leaves ``p`` behind.
@@ -214,6 +221,7 @@ class FollowParams:
     target_stop_time_s: float = 0.9
     reaction_time_s: float = 0.27
     stop_keeps_decel: bool = True
+    coast_room: bool = False
     pace_decay_mps2: float = 0.5
     company_radius_m: float = 2.0
     company_stop_decel_mps2: float = 3.0
@@ -284,6 +292,7 @@ class FollowMemory:
     active: bool = False  # False: the next PID step starts without a derivative kick
     search_turning: bool = False  # lost, arrived (or blocked): turning on the spot
     target_pace_mps: float = 0.0  # her recent top speed (``stop_keeps_decel``)
+    coast_s: float = 0.0  # how long the track has been coasting (``coast_room``)
 
 
 def follow_step(*, distance_m: float, bearing_rad: float, status: int,
@@ -381,8 +390,11 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         # catch it up.
         v_cap = min(v_cap, max(params.search_speed_mps, speed + params.coast_catch_up_mps))
     # Her pace: her recent top speed, following her speed down at pace_decay_mps2.
+    seen = (TrackStatus.TRACKING, TrackStatus.COASTING) if params.coast_room \
+        else (TrackStatus.TRACKING,)
     pace = max(speed, memory.target_pace_mps - params.pace_decay_mps2 * dt) \
-        if status == TrackStatus.TRACKING else 0.0
+        if status in seen else 0.0
+    coast_s = memory.coast_s + dt if status == TrackStatus.COASTING else 0.0
     slowed = min(1.0, speed / pace) if params.stop_keeps_decel and pace > 0.0 else 1.0
     if params.braking_decel_mps2 > 0:
         # Never faster than what can still stop short of (reference - margin), seeing the
@@ -390,11 +402,14 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         a, tau = params.braking_decel_mps2, params.reaction_time_s
         room = e_d + params.braking_margin_m
         v_stop = max(0.0, v_t)
-        if math.isfinite(v_stop) and status == TrackStatus.TRACKING:
+        if math.isfinite(v_stop) and status in seen:
+            her = 0.0  # her stop's room, v_stop h (h = T / 2 slowed, or v / (2 b))
             if not in_company and params.target_stop_time_s > 0:
-                room += v_stop * params.target_stop_time_s / 2.0 * slowed
+                her = v_stop * params.target_stop_time_s / 2.0 * slowed
             elif in_company and params.company_stop_decel_mps2 > 0:
-                room += v_stop * v_stop / (2.0 * params.company_stop_decel_mps2)
+                her = v_stop * v_stop / (2.0 * params.company_stop_decel_mps2)
+            # A coast of c seconds has walked v_stop c of it.
+            room += her if status == TrackStatus.TRACKING else max(0.0, her - v_stop * coast_s)
         cap = math.sqrt((a * tau) ** 2 + 2.0 * a * room) - a * tau if room > 0.0 else 0.0
         v_cap = min(v_cap, cap)
     v = min(v_cap, max(-params.max_reverse_mps, wanted))
@@ -411,5 +426,5 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
     last_bearing = bearing_rad if status == TrackStatus.TRACKING else memory.last_bearing_rad
     memory = FollowMemory(distance_integral=i_d, distance_E=E_d, bearing_integral=i_b,
                           bearing_E=E_b, last_bearing_rad=last_bearing, active=True,
-                          target_pace_mps=pace)
+                          target_pace_mps=pace, coast_s=coast_s)
     return v, omega, memory

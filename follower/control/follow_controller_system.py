@@ -20,7 +20,7 @@ from follower.perception.people_motion import PEOPLE_MOTION_SIZE, unpack
 COMPANY_TARGET_RADIUS_M = 0.6
 """A candidate this close to the target's estimate is the target (its body on the lidar)."""
 
-_MEMORY_SIZE = 8  # [I_d, E_d, I_phi, E_phi, last_phi, active, search_turning, pace]
+_MEMORY_SIZE = 9  # [I_d, E_d, I_phi, E_phi, last_phi, active, search_turning, pace, coast_s]
 
 
 class FollowController(LeafSystem):
@@ -119,7 +119,8 @@ class FollowController(LeafSystem):
         m = context.get_discrete_state(self._memory_index).get_value()
         memory = FollowMemory(distance_integral=m[0], distance_E=m[1], bearing_integral=m[2],
                               bearing_E=m[3], last_bearing_rad=m[4], active=bool(m[5]),
-                              search_turning=bool(m[6]), target_pace_mps=m[7])
+                              search_turning=bool(m[6]), target_pace_mps=m[7],
+                              coast_s=m[8])
         p = self._params
         target = self._target_estimate_input.Eval(context)
         pose = self._pose_estimate_input.Eval(context)
@@ -145,7 +146,7 @@ class FollowController(LeafSystem):
         discrete_state.get_mutable_vector(self._memory_index).set_value(np.array([
             memory.distance_integral, memory.distance_E, memory.bearing_integral,
             memory.bearing_E, memory.last_bearing_rad, float(memory.active),
-            float(memory.search_turning), memory.target_pace_mps]))
+            float(memory.search_turning), memory.target_pace_mps, memory.coast_s]))
 
 
 def in_company(people_W, target_xy, robot_xy, radius_m: float,

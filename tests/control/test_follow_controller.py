@@ -535,6 +535,32 @@ def test_her_pace_follows_her_speed_up_at_once_down_at_the_decay_and_resets_unse
         FollowParams(pace_decay_mps2=-0.5).validate()
 
 
+def test_with_coast_room_a_coast_walks_off_her_stops_room_then_she_may_stand():
+    """``coast_room``: c seconds into a coast her room is ``v_t (T / 2 - c)`` (alone), so
+    the cap falls from the tracked one to the dead-stop one over ``T / 2``, and stays
+    there; without it, none from the first coasting step. Her pace is kept through it."""
+    coast = FollowParams(coast_room=True, coast_catch_up_mps=5.0)
+    d, v_t = 1.4, 1.0
+    _, _, memory = step(d=d, forward=v_t, speed=v_t, params=coast)
+    assert memory.coast_s == 0.0
+    dead = braking_cap(d - 1.0 + P.braking_margin_m)
+    for k in range(1, 8):
+        v, _, memory = step(d=d, forward=v_t, speed=v_t, params=coast, memory=memory,
+                            status=COASTING)
+        c = k * P.period_s
+        assert memory.coast_s == pytest.approx(c) and memory.target_pace_mps == v_t
+        her = max(0.0, v_t * (P.target_stop_time_s / 2.0 - c))
+        assert v == pytest.approx(braking_cap(d - 1.0 + P.braking_margin_m + her))
+        assert v >= dead - 1e-12
+    assert v == pytest.approx(dead)  # 0.7 s > T / 2: she may have stopped at the prediction
+    plain = FollowParams(coast_catch_up_mps=5.0)
+    v, _, memory = step(d=d, forward=v_t, speed=v_t, params=plain, status=COASTING)
+    assert v == pytest.approx(dead) and memory.coast_s == pytest.approx(P.period_s)
+    # Seen again: the count restarts.
+    _, _, memory = step(d=d, forward=v_t, speed=v_t, params=coast, memory=memory)
+    assert memory.coast_s == 0.0
+
+
 def test_bearing_feed_forward_adds_the_line_of_sight_rate_only_while_the_way_is_free():
     memory = FollowMemory()
     _, omega, _ = follow_step(distance_m=1.0, bearing_rad=0.0, status=TRACKING,

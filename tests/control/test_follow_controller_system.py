@@ -51,7 +51,7 @@ def update(dut, context):
 def memory_vector(m: FollowMemory) -> np.ndarray:
     return np.array([m.distance_integral, m.distance_E, m.bearing_integral, m.bearing_E,
                      m.last_bearing_rad, float(m.active), float(m.search_turning),
-                     m.target_pace_mps])
+                     m.target_pace_mps, m.coast_s])
 
 
 def test_ports_have_the_documented_names_and_sizes():
@@ -91,7 +91,7 @@ def test_default_state_is_zero_and_inactive():
     context = dut.CreateDefaultContext()
     assert context.num_discrete_state_groups() == 2
     np.testing.assert_allclose(context.get_discrete_state(0).CopyToVector(), [0, 0])
-    np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(), np.zeros(8))
+    np.testing.assert_allclose(context.get_discrete_state(1).CopyToVector(), np.zeros(9))
 
 
 CASES = {
@@ -284,6 +284,11 @@ def test_in_company_counts_only_those_who_walk():
     assert company([0.0, -0.3]) and company([1.2, 0.0])
     assert company([np.nan, np.nan])
     assert company([0.0, 0.0], min_speed=0.0)  # 0: every candidate
+    # Only those measured walking, with unknown_counts False.
+    assert not in_company(near, target, robot, 2.0, velocities_W=[[np.nan, np.nan]],
+                          min_speed_mps=0.25, unknown_counts=False)
+    assert in_company(near, target, robot, 2.0, velocities_W=[[1.2, 0.0]],
+                      min_speed_mps=0.25, unknown_counts=False)
 
 
 def test_in_company_the_cap_assumes_she_stops_hard():
