@@ -148,16 +148,22 @@ class FollowParams:
             RMSE 0.384 -> 0.331 m (better in 17, worse in none), park 1.202 -> 1.184 m,
             doorway 1.061 -> 1.054 m; no contact, no switch (the robot kept 1.49 m behind
             a 0.9 m/s walker in company at 0, 1.35 m at 3).
-        company_min_speed_mps: only someone walking at least this fast (or of unknown
-            velocity) is company [m/s]: a pillar, a tree trunk or someone standing is a
-            person-like lidar candidate too, but crosses nobody's way (0: every candidate).
-            0.25 (the tracker's ``lidar_standing_speed_mps``): the park's mean distance
-            1.42 -> 1.32 m on 10 variants (the flowers, the trunk, the pillar and carol
-            standing by the tree had made the robot keep a dead stop's room), the crowd the
-            same.
+        company_min_speed_mps: only someone measured walking at least this fast is company
+            [m/s]: a pillar, a tree trunk or someone standing is a person-like lidar
+            candidate too, but crosses nobody's way (0: every candidate). 0.4 (session 14;
+            0.25 before, the tracker's ``lidar_standing_speed_mps``, which took the park's
+            mean distance 1.42 -> 1.32 m on 10 variants from none): the surface point of a
+            thing slides round it as the robot drives past, and the park's flowers, pillar
+            and trunk read 0.25-0.4 m/s for a scan or two; people walk at 0.6 or more.
         company_unknown_velocity: a candidate of unknown velocity (not paired with an
             earlier scan: just seen, or flickering in and out of the person detector) is
-            company. False: only someone measured walking is.
+            company. False (session 14): in the park those are things (the armchair's and
+            the table's corners, the flowers: 0.5-1.5 s a run), and someone who walks near
+            the robot has been measured walking (the lidar sees 10 m round, and
+            ``motion_carry`` keeps a velocity through a short occlusion). Both, park, 20
+            variants: mean distance 1.124 -> 1.109 m (17 better, 3 worse; with no company
+            at all 1.113 m), RMSE 0.271 -> 0.266 m; crowd (20) 10 runs the same to the
+            bit, the rest within 0.002 m, no intrusion.
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop, the command a control period). 0.33 at
             the 20 Hz camera (0.4 at 10 Hz): person_stops, 10 variants at 20 Hz, closest
@@ -225,8 +231,8 @@ class FollowParams:
     pace_decay_mps2: float = 0.5
     company_radius_m: float = 2.0
     company_stop_decel_mps2: float = 3.0
-    company_min_speed_mps: float = 0.25
-    company_unknown_velocity: bool = True
+    company_min_speed_mps: float = 0.4
+    company_unknown_velocity: bool = False
     forward_distance: bool = False
     velocity_feedforward: bool = True
     feedforward_along: str = "line_of_sight"

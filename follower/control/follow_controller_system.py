@@ -54,7 +54,8 @@ class FollowController(LeafSystem):
     * ``people_motion`` (optional): the lidar's person candidates in W
       (:mod:`follower.perception.people_motion`); one within ``company_radius_m`` of the
       robot, more than 0.6 m from the target's estimate and walking (at least
-      ``company_min_speed_mps``, or of unknown velocity) puts the robot *in company*
+      ``company_min_speed_mps``; or of unknown velocity, with ``company_unknown_velocity``)
+      puts the robot *in company*
       (:func:`~follower.control.follow_controller.follow_step`). Unconnected: never.
     * ``velocity_command``: ``[v_mps, omega_radps]`` of B.
 
