@@ -152,6 +152,10 @@ class SafetyParams:
             every return as if it stood made rule 5 brake for the leader robot and for
             alice ahead (leader_robot 1.018 -> 1.040 m, and crowd variant 4 came within
             0.02 m of fay).
+        obstacle_walker_credit: rule 5 gives a walker's returns the room rule 1 gives the
+            walker, ``u^2 / (2 b_p)`` for walking away along the heading at ``u`` (off: the
+            arc check brakes for her ahead as for a wall, and caps a robot that rule 3
+            would speed up away from someone closing in from behind; crowd variant 41).
     """
 
     enabled: bool = True
@@ -177,6 +181,7 @@ class SafetyParams:
     obstacle_margin_m: float = 0.02
     obstacle_stop_m: float = 0.05
     returns_now: bool = True
+    obstacle_walker_credit: bool = False
     yield_veer_rad: float = 0.0
     yield_veer_gain_mps: float = 0.1
     yield_veer_margin_m: float = 0.15
@@ -333,9 +338,10 @@ def yield_veer(v_mps: float, yielded_mps: float, people_B, velocities_B,
 
 
 def obstacle_speed(v_mps: float, omega_radps: float, returns_B, footprint_radius_m: float,
-                   params: SafetyParams) -> float:
+                   params: SafetyParams, credit_m=None) -> float:
     """Rule 5: the fastest of ``yield_speed_steps`` speeds in [0, v_mps] whose own arc
-    (at ``omega_radps``) leaves braking room to the first return it would touch."""
+    (at ``omega_radps``) leaves braking room to the first return it would touch (a return
+    ``credit_m`` farther along than it is: a walker's, who walks on)."""
     if v_mps <= 0.0 or params.obstacle_horizon_m <= 0.0:
         return v_mps
     a, t_r = params.brake_decel_mps2, params.reaction_time_s
@@ -343,7 +349,8 @@ def obstacle_speed(v_mps: float, omega_radps: float, returns_B, footprint_radius
     for u in np.linspace(v_mps, 0.0, params.yield_speed_steps):
         if u <= 0.0:
             return 0.0
-        s = arc_contact_m(returns_B, float(u), omega_radps, band, params.obstacle_horizon_m)
+        s = arc_contact_m(returns_B, float(u), omega_radps, band, params.obstacle_horizon_m,
+                          credit_m)
         room = s - params.obstacle_stop_m
         if s == math.inf or (room > 0.0 and u <= math.sqrt(2.0 * a * room) - a * t_r):
             return float(u)
@@ -365,8 +372,8 @@ def speed_cap(distance_m: float, params: SafetyParams, away_mps: float = 0.0) ->
 
 def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                  footprint_radius_m: float, params: SafetyParams,
-                 velocities_B=None, current_speed_mps: float | None = None
-                 ) -> tuple[float, float, int]:
+                 velocities_B=None, current_speed_mps: float | None = None,
+                 returns_credit_m=None) -> tuple[float, float, int]:
     """The command after the safety layer, and which rule acted (:data:`NONE`,
     :data:`BRAKING_CAP`, :data:`GIVING_WAY`, :data:`YIELDING`, :data:`REAR_BLOCKED`,
     :data:`OBSTACLE`).
@@ -382,6 +389,8 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
             given way to, and rule 3 is off.
         current_speed_mps: the robot's forward speed now (odometry), for rule 3; None: the
             command's.
+        returns_credit_m: (M,) rule 5's credit per return [m], added to the arc length at
+            which it is touched (``obstacle_walker_credit``); None: none.
     """
     if not params.enabled:
         return v_mps, omega_radps, NONE
@@ -431,7 +440,8 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                 yielded, omega_radps = veer[0], veer[1] / params.yield_veer_time_s
         if yielded != v_mps:
             v_mps, rule = yielded, YIELDING
-    clear = obstacle_speed(v_mps, omega_radps, returns_B, footprint_radius_m, params)
+    clear = obstacle_speed(v_mps, omega_radps, returns_B, footprint_radius_m, params,
+                           returns_credit_m)
     if clear < v_mps:
         v_mps, rule = clear, OBSTACLE
     if v_mps < 0.0 and not rear_free():

@@ -115,14 +115,15 @@ def meets(person_B, velocity_B, speed_mps: float, clearance_m: float,
 
 
 def arc_contact_m(points_B, v_mps: float, omega_radps: float, band_m: float,
-                  horizon_m: float) -> float:
+                  horizon_m: float, credit_m=None) -> float:
     """Arc length [m] the base travels on the arc of curvature ``omega / v`` (straight for
     ``|omega / v| < 1e-3``) before a circle of radius ``band_m`` about it first touches one
     of ``points_B`` ahead of the base (0 if one is inside it now, inf if none within
     ``horizon_m``). On an arc
     of radius ``R`` about ``c = (0, R)``, a point at ``delta = ||p - c| - |R||`` from the
     path and at angle ``theta`` along it is touched at ``|R| theta - sqrt(band^2 -
-    delta^2)`` (exact on a straight line)."""
+    delta^2)`` (exact on a straight line). ``credit_m`` ((N,), optional) is added to each
+    point's arc length."""
     p = np.asarray(points_B, dtype=float).reshape(-1, 2)
     if len(p) == 0 or not v_mps > 0.0:
         return math.inf
@@ -140,6 +141,8 @@ def arc_contact_m(points_B, v_mps: float, omega_radps: float, band_m: float,
     inside = np.hypot(p[:, 0], p[:, 1]) < band_m
     hit = (delta < band_m) & (along > 0.0) & (~inside | (p[:, 0] > 0.0))
     s = np.maximum(along[hit] - np.sqrt(band_m**2 - delta[hit] ** 2), 0.0)
+    if credit_m is not None:
+        s = s + np.asarray(credit_m, dtype=float).reshape(-1)[hit]
     s = s[s <= horizon_m]
     return float(np.min(s)) if len(s) else math.inf
 
@@ -161,27 +164,40 @@ def since_scan_B(points_B, v_mps: float, omega_radps: float, age_s: float) -> np
     return (p - moved) @ rotation_2d(turn)  # R(turn)^T (p - moved), row by row
 
 
+def walker_of_returns(returns_B, people_B, widths_m, velocities_B,
+                      margin_m: float = 0.1) -> np.ndarray:
+    """Per return, the index of the person candidate whose body it is on (within
+    ``width / 2 + margin_m`` of the nearest candidate's surface point) if that candidate's
+    velocity is known, else -1. All in one B (the scan's)."""
+    p = np.asarray(returns_B, dtype=float).reshape(-1, 2)
+    out = np.full(len(p), -1)
+    if people_B is None or velocities_B is None or not len(p):
+        return out
+    people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
+    widths_m = np.asarray(widths_m, dtype=float).reshape(-1)
+    velocities_B = np.asarray(velocities_B, dtype=float).reshape(-1, 2)
+    if not (len(people_B) and len(widths_m) == len(people_B) == len(velocities_B)):
+        return out
+    gaps = np.hypot(p[:, None, 0] - people_B[None, :, 0], p[:, None, 1] - people_B[None, :, 1])
+    k = np.argmin(gaps, axis=1)
+    near = gaps[np.arange(len(p)), k] <= widths_m[k] / 2.0 + margin_m
+    moved = near & np.all(np.isfinite(velocities_B[k]), axis=1)
+    out[moved] = k[moved]
+    return out
+
+
 def returns_now_B(returns_B, v_mps: float, omega_radps: float, age_s: float,
                   people_B=None, widths_m=None, velocities_B=None,
                   margin_m: float = 0.1) -> np.ndarray:
     """The scan's returns where they are ``age_s`` after it, in the B of now: a return
-    within ``width / 2 + margin_m`` of a person candidate (``people_B`` (N, 2) surface
-    points, ``widths_m`` (N,), both in the scan's B) whose velocity is known
+    on a person candidate's body (:func:`walker_of_returns`) whose velocity is known
     (``velocities_B`` (N, 2) in B's axes, NaN unknown) is carried on along it; then
     every return is moved by the robot's own drive (:func:`since_scan_B`). A walker's
     body is where the walker is now, a wall where it was."""
     p = np.asarray(returns_B, dtype=float).reshape(-1, 2).copy()
-    if people_B is not None and velocities_B is not None and len(p) and \
-            math.isfinite(age_s) and age_s > 0.0:
-        people_B = np.asarray(people_B, dtype=float).reshape(-1, 2)
-        widths_m = np.asarray(widths_m, dtype=float).reshape(-1)
-        velocities_B = np.asarray(velocities_B, dtype=float).reshape(-1, 2)
-        if len(people_B) and len(widths_m) == len(people_B) == len(velocities_B):
-            gaps = np.hypot(p[:, None, 0] - people_B[None, :, 0],
-                            p[:, None, 1] - people_B[None, :, 1])
-            k = np.argmin(gaps, axis=1)
-            near = gaps[np.arange(len(p)), k] <= widths_m[k] / 2.0 + margin_m
-            known = np.all(np.isfinite(velocities_B[k]), axis=1)
-            moved = near & known
-            p[moved] += velocities_B[k[moved]] * age_s
+    if math.isfinite(age_s) and age_s > 0.0:
+        k = walker_of_returns(p, people_B, widths_m, velocities_B, margin_m)
+        moved = k >= 0
+        if np.any(moved):
+            p[moved] += np.asarray(velocities_B, dtype=float).reshape(-1, 2)[k[moved]] * age_s
     return since_scan_B(p, v_mps, omega_radps, age_s)

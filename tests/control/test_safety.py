@@ -28,6 +28,7 @@ from follower.control.safety_geometry import (
     returns_now_B,
     shortfall_s,
     since_scan_B,
+    walker_of_returns,
 )
 
 P = SafetyParams()
@@ -457,6 +458,43 @@ def test_of_speeds_that_all_leave_the_gap_now_the_robot_takes_the_one_that_opens
                            from_speed_mps=now, decel_mps2=P.brake_decel_mps2)
 
     assert inside(u) < 0.5 * inside(1.058)
+
+
+def test_rule_5_credits_a_walkers_returns_with_her_stop_when_asked():
+    """``obstacle_walker_credit``: her returns count ``u^2 / (2 b_p)`` farther along the
+    arc (rule 1's room for someone walking away), a wall's and a standing person's none;
+    rule 5 then lets the robot go faster behind her, never behind a wall."""
+    from follower.control.safety_system import walker_credit_m
+
+    foot = 0.309
+    band = foot + P.obstacle_margin_m
+    her = np.array([[1.2, 0.0], [1.22, 0.1], [1.22, -0.1]])  # her back, 1.2 m ahead
+    wall = np.array([[1.2, 0.8]])
+    returns = np.vstack([her, wall])
+    candidates = np.array([[1.2, 0.0, 0.38]])
+    walking = np.array([[1.0, 0.0]])
+    k = walker_of_returns(returns, candidates[:, :2], candidates[:, 2], walking)
+    np.testing.assert_array_equal(k, [0, 0, 0, -1])
+    np.testing.assert_array_equal(walker_of_returns(returns, candidates[:, :2],
+                                                    candidates[:, 2], [[np.nan, np.nan]]),
+                                  [-1, -1, -1, -1])  # velocity unknown: a wall
+    credit = walker_credit_m(returns, candidates, walking, P)
+    np.testing.assert_allclose(credit, [1.0 / (2 * P.person_decel_mps2)] * 3 + [0.0])
+    assert walker_credit_m(returns, candidates, [[-0.5, 0.0]], P).max() == 0.0  # coming
+    s0 = arc_contact_m(returns, 1.0, 0.0, band, 2.0)
+    assert arc_contact_m(returns, 1.0, 0.0, band, 2.0, credit) \
+        == pytest.approx(s0 + credit[0])
+    plain = safe_command(1.6, 0.0, people_B=[[1.2, 0.0]], returns_B=returns,
+                         footprint_radius_m=foot, params=P, velocities_B=walking)
+    credited = safe_command(1.6, 0.0, people_B=[[1.2, 0.0]], returns_B=returns,
+                            footprint_radius_m=foot, params=P, velocities_B=walking,
+                            returns_credit_m=credit)
+    assert plain[2] == OBSTACLE and credited[0] > plain[0] + 0.05
+    # Behind the wall alone nothing changes.
+    assert safe_command(1.6, 0.0, people_B=np.zeros((0, 2)), returns_B=[[1.2, 0.0]],
+                        footprint_radius_m=foot, params=P, returns_credit_m=[0.0])[0] \
+        == safe_command(1.6, 0.0, people_B=np.zeros((0, 2)), returns_B=[[1.2, 0.0]],
+                        footprint_radius_m=foot, params=P)[0]
 
 
 def test_since_scan_b_moves_static_points_by_the_robots_drive_since_the_scan():
