@@ -155,15 +155,18 @@ class FollowParams:
             mean distance 1.42 -> 1.32 m on 10 variants from none): the surface point of a
             thing slides round it as the robot drives past, and the park's flowers, pillar
             and trunk read 0.25-0.4 m/s for a scan or two; people walk at 0.6 or more.
+            Park, 20 variants: 1.124 -> 1.120 m (15 better, 5 worse); crowd (20) the same to
+            the bit.
         company_unknown_velocity: a candidate of unknown velocity (not paired with an
             earlier scan: just seen, or flickering in and out of the person detector) is
-            company. False (session 14): in the park those are things (the armchair's and
-            the table's corners, the flowers: 0.5-1.5 s a run), and someone who walks near
-            the robot has been measured walking (the lidar sees 10 m round, and
-            ``motion_carry`` keeps a velocity through a short occlusion). Both, park, 20
-            variants: mean distance 1.124 -> 1.109 m (17 better, 3 worse; with no company
-            at all 1.113 m), RMSE 0.271 -> 0.266 m; crowd (20) 10 runs the same to the
-            bit, the rest within 0.002 m, no intrusion.
+            company. True: someone who has just come into view may be walking. False
+            (measured, session 14): in the park those candidates are mostly things (the
+            armchair's and the table's corners, the flowers: 0.5-1.5 s a run), and with
+            ``company_min_speed_mps`` 0.4 the park's mean distance went 1.124 -> 1.109 m
+            (20 variants, 17 better), but in variant 21 bob, of unknown velocity as he
+            came out from behind the flowers, no longer slowed the robot early, rule 3
+            later sped up to pass in front of him, and he walked into its side (a
+            contact; none with True).
         reaction_time_s: ``tau``, how late the robot sees the target's stop and brakes [s]
             (the tracker's velocity lags a stop, the command a control period). 0.33 at
             the 20 Hz camera (0.4 at 10 Hz): person_stops, 10 variants at 20 Hz, closest
@@ -232,7 +235,7 @@ class FollowParams:
     company_radius_m: float = 2.0
     company_stop_decel_mps2: float = 3.0
     company_min_speed_mps: float = 0.4
-    company_unknown_velocity: bool = False
+    company_unknown_velocity: bool = True
     forward_distance: bool = False
     velocity_feedforward: bool = True
     feedforward_along: str = "line_of_sight"

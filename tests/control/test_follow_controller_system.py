@@ -297,7 +297,7 @@ def test_in_company_the_cap_assumes_she_stops_hard():
     people make, and the robot goes slower; with someone (or a pillar) standing there it
     is alone."""
     assert FollowParams().company_min_speed_mps == 0.4
-    assert not FollowParams().company_unknown_velocity
+    assert FollowParams().company_unknown_velocity
 
     def command(people):
         dut, context = make(distance_bearing=(1.05, 0.0), target=(1.05, 0.0, 1.0, 0.0),
@@ -312,7 +312,7 @@ def test_in_company_the_cap_assumes_she_stops_hard():
     in_company_v = command([[1.0, 0.05, 1.0, 0.0], [0.3, -1.5, 0.0, 1.2]])
     assert in_company_v < alone - 0.2
     assert command([[1.0, 0.05, 1.0, 0.0], [0.3, -1.5, 0.0, 0.1]]) == alone  # standing
-    # A thing's surface point sliding at 0.3 m/s, or a candidate of unknown velocity (a
-    # corner flickering in and out of the person detector): no company by default.
+    # A thing's surface point sliding at 0.3 m/s: no company by default; a candidate of
+    # unknown velocity (someone just come into view) is.
     assert command([[1.0, 0.05, 1.0, 0.0], [0.3, -1.5, 0.0, 0.3]]) == alone
-    assert command([[1.0, 0.05, 1.0, 0.0], [0.3, -1.5, np.nan, np.nan]]) == alone
+    assert command([[1.0, 0.05, 1.0, 0.0], [0.3, -1.5, np.nan, np.nan]]) < alone - 0.2
