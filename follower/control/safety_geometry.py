@@ -41,6 +41,26 @@ def nearest_ahead(people_B, half_width_m: float, footprint_radius_m: float = 0.0
     return float(np.min(np.hypot(ahead[:, 0], ahead[:, 1]))) if len(ahead) else math.inf
 
 
+def _speed_change_s(speed_mps: float, horizon_s: float, from_speed_mps: float | None,
+                    decel_mps2: float) -> float | None:
+    """How long the robot takes to change from ``from_speed_mps`` to ``speed_mps`` at
+    ``decel_mps2`` (at most ``horizon_s``) [s]; None if it is there at once (no speed now,
+    the same speed, or an infinite rate)."""
+    if from_speed_mps is None or from_speed_mps == speed_mps or not decel_mps2 < math.inf:
+        return None
+    return min(abs(from_speed_mps - speed_mps) / decel_mps2, horizon_s)
+
+
+def _travelled_m(tau: np.ndarray, braking_s: float, speed_mps: float, from_speed_mps: float,
+                 decel_mps2: float) -> np.ndarray:
+    """How far the robot has driven at each ``tau`` [m]: from ``from_speed_mps`` towards
+    ``speed_mps`` at ``decel_mps2`` for ``braking_s``, then at ``speed_mps``."""
+    accel = math.copysign(decel_mps2, speed_mps - from_speed_mps)
+    during = np.minimum(tau, braking_s)
+    return from_speed_mps * during + 0.5 * accel * during**2 \
+        + speed_mps * np.maximum(tau - braking_s, 0.0)
+
+
 def closest_approach(person_B, velocity_B, speed_mps: float, horizon_s: float,
                      from_speed_mps: float | None = None, decel_mps2: float = math.inf
                      ) -> tuple[float, float]:
@@ -54,11 +74,10 @@ def closest_approach(person_B, velocity_B, speed_mps: float, horizon_s: float,
     p = np.asarray(person_B, dtype=float)
     w = np.asarray(velocity_B, dtype=float)
     best, along = math.inf, math.nan
-    if from_speed_mps is not None and from_speed_mps != speed_mps and decel_mps2 < math.inf:
-        braking = min(abs(from_speed_mps - speed_mps) / decel_mps2, horizon_s)
+    braking = _speed_change_s(speed_mps, horizon_s, from_speed_mps, decel_mps2)
+    if braking is not None:
         tau = np.linspace(0.0, braking, int(math.ceil(braking / 0.02)) + 1)
-        x = from_speed_mps * tau \
-            + 0.5 * math.copysign(decel_mps2, speed_mps - from_speed_mps) * tau**2
+        x = _travelled_m(tau, braking, speed_mps, from_speed_mps, decel_mps2)
         rel_x, rel_y = p[0] + w[0] * tau - x, p[1] + w[1] * tau
         gaps = np.hypot(rel_x, rel_y)
         k = int(np.argmin(gaps))
@@ -84,13 +103,9 @@ def shortfall_s(person_B, velocity_B, speed_mps: float, horizon_s: float,
     p = np.asarray(person_B, dtype=float)
     w = np.asarray(velocity_B, dtype=float)
     tau = np.linspace(0.0, horizon_s, int(math.ceil(horizon_s / step_s)) + 1)
-    x = speed_mps * tau
-    if from_speed_mps is not None and from_speed_mps != speed_mps and decel_mps2 < math.inf:
-        braking = min(abs(from_speed_mps - speed_mps) / decel_mps2, horizon_s)
-        accel = math.copysign(decel_mps2, speed_mps - from_speed_mps)
-        during = np.minimum(tau, braking)
-        x = from_speed_mps * during + 0.5 * accel * during**2 \
-            + speed_mps * np.maximum(tau - braking, 0.0)
+    braking = _speed_change_s(speed_mps, horizon_s, from_speed_mps, decel_mps2)
+    x = speed_mps * tau if braking is None \
+        else _travelled_m(tau, braking, speed_mps, from_speed_mps, decel_mps2)
     gaps = np.hypot(p[0] + w[0] * tau - x, p[1] + w[1] * tau)
     short = np.maximum(clearance_m - gaps, 0.0)
     return float(np.sum((short[1:] + short[:-1]) * np.diff(tau)) / 2.0) if len(tau) > 1 \
@@ -188,15 +203,17 @@ def walker_of_returns(returns_B, people_B, widths_m, velocities_B,
 
 def returns_now_B(returns_B, v_mps: float, omega_radps: float, age_s: float,
                   people_B=None, widths_m=None, velocities_B=None,
-                  margin_m: float = 0.1) -> np.ndarray:
+                  margin_m: float = 0.1, walkers=None) -> np.ndarray:
     """The scan's returns where they are ``age_s`` after it, in the B of now: a return
     on a person candidate's body (:func:`walker_of_returns`) whose velocity is known
     (``velocities_B`` (N, 2) in B's axes, NaN unknown) is carried on along it; then
     every return is moved by the robot's own drive (:func:`since_scan_B`). A walker's
-    body is where the walker is now, a wall where it was."""
+    body is where the walker is now, a wall where it was. ``walkers``: the returns'
+    :func:`walker_of_returns` if already found (with the same arguments)."""
     p = np.asarray(returns_B, dtype=float).reshape(-1, 2).copy()
     if math.isfinite(age_s) and age_s > 0.0:
-        k = walker_of_returns(p, people_B, widths_m, velocities_B, margin_m)
+        k = walker_of_returns(p, people_B, widths_m, velocities_B, margin_m) \
+            if walkers is None else np.asarray(walkers)
         moved = k >= 0
         if np.any(moved):
             p[moved] += np.asarray(velocities_B, dtype=float).reshape(-1, 2)[k[moved]] * age_s

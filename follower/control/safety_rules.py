@@ -176,3 +176,17 @@ def speed_cap(distance_m: float, params: SafetyParams, away_mps: float = 0.0) ->
     if params.person_decel_mps2 > 0.0 and math.isfinite(away_mps) and away_mps > 0.0:
         their_stop = away_mps**2 / (2.0 * params.person_decel_mps2)
     return max(0.0, math.sqrt(2.0 * a * (room + their_stop)) - a * params.reaction_time_s)
+
+
+def walker_credit_m(walkers, velocities_B, params: SafetyParams) -> np.ndarray:
+    """Rule 5's credit per return [m]: ``u^2 / (2 b_p)`` for a return on a walker's body
+    (``walkers``: the returns'
+    :func:`~follower.control.safety_geometry.walker_of_returns`) who walks away along the
+    heading at ``u`` (``velocities_B`` in B's axes), as rule 1 gives them; 0 for
+    everything else."""
+    k = np.asarray(walkers, dtype=int).reshape(-1)
+    credit = np.zeros(len(k))
+    if params.person_decel_mps2 > 0.0 and np.any(k >= 0):
+        away = np.maximum(np.asarray(velocities_B, dtype=float)[k[k >= 0], 0], 0.0)
+        credit[k >= 0] = away**2 / (2.0 * params.person_decel_mps2)
+    return credit

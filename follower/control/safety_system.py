@@ -6,6 +6,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from follower.control.safety import SafetyParams, safe_command
 from follower.control.safety_geometry import returns_now_B, walker_of_returns
+from follower.control.safety_rules import walker_credit_m
 from follower.conventions import POSE_SIZE, SCALAR_SIZE, VELOCITY_COMMAND_SIZE, rotation_2d
 from follower.perception import people_motion
 from follower.perception.lidar_people import PEOPLE_SIZE, scan_points_B, unpack
@@ -130,29 +131,18 @@ class SafetyLayer(LeafSystem):
         candidates = unpack(self._people_input.Eval(context))
         people_B = self._people_now_B(age, moving, pose, candidates[:, :2])
         velocities_B = self._velocities_B(moving, pose, len(people_B))
-        returns_B, speed, credit = points[hit], None, None
+        returns_B, speed, credit, walkers = points[hit], None, None, None
         if self._params.obstacle_walker_credit:
-            credit = walker_credit_m(returns_B, candidates, velocities_B, self._params)
+            walkers = walker_of_returns(returns_B, candidates[:, :2], candidates[:, 2],
+                                        velocities_B)
+            credit = walker_credit_m(walkers, velocities_B, self._params)
         if self._twist_estimate_input.HasValue(context):
             speed, turn_rate = (float(x) for x in self._twist_estimate_input.Eval(context))
             if self._params.returns_now:
                 returns_B = returns_now_B(returns_B, speed, turn_rate, age, candidates[:, :2],
-                                          candidates[:, 2], velocities_B)
+                                          candidates[:, 2], velocities_B, walkers=walkers)
         v, omega, rule = safe_command(
             float(v), float(omega), people_B=people_B, returns_B=returns_B,
             footprint_radius_m=self._footprint, params=self._params,
             velocities_B=velocities_B, current_speed_mps=speed, returns_credit_m=credit)
         return np.array([v, omega, float(rule)])
-
-
-def walker_credit_m(returns_B, candidates, velocities_B, params: SafetyParams) -> np.ndarray:
-    """Rule 5's credit per return [m]: ``u^2 / (2 b_p)`` for a return on a walker's body
-    (:func:`~follower.control.safety_geometry.walker_of_returns`, in the scan's B) who walks
-    away along the heading at ``u`` (``velocities_B`` in B's axes), as rule 1 gives them;
-    0 for everything else."""
-    k = walker_of_returns(returns_B, candidates[:, :2], candidates[:, 2], velocities_B)
-    credit = np.zeros(len(k))
-    if params.person_decel_mps2 > 0.0 and np.any(k >= 0):
-        away = np.maximum(np.asarray(velocities_B, dtype=float)[k[k >= 0], 0], 0.0)
-        credit[k >= 0] = away**2 / (2.0 * params.person_decel_mps2)
-    return credit

@@ -464,7 +464,7 @@ def test_rule_5_credits_a_walkers_returns_with_her_stop_when_asked():
     """``obstacle_walker_credit``: her returns count ``u^2 / (2 b_p)`` farther along the
     arc (rule 1's room for someone walking away), a wall's and a standing person's none;
     rule 5 then lets the robot go faster behind her, never behind a wall."""
-    from follower.control.safety_system import walker_credit_m
+    from follower.control.safety_rules import walker_credit_m
 
     foot = 0.309
     band = foot + P.obstacle_margin_m
@@ -478,9 +478,9 @@ def test_rule_5_credits_a_walkers_returns_with_her_stop_when_asked():
     np.testing.assert_array_equal(walker_of_returns(returns, candidates[:, :2],
                                                     candidates[:, 2], [[np.nan, np.nan]]),
                                   [-1, -1, -1, -1])  # velocity unknown: a wall
-    credit = walker_credit_m(returns, candidates, walking, P)
+    credit = walker_credit_m(k, walking, P)
     np.testing.assert_allclose(credit, [1.0 / (2 * P.person_decel_mps2)] * 3 + [0.0])
-    assert walker_credit_m(returns, candidates, [[-0.5, 0.0]], P).max() == 0.0  # coming
+    assert walker_credit_m(k, [[-0.5, 0.0]], P).max() == 0.0  # coming
     s0 = arc_contact_m(returns, 1.0, 0.0, band, 2.0)
     assert arc_contact_m(returns, 1.0, 0.0, band, 2.0, credit) \
         == pytest.approx(s0 + credit[0])
