@@ -1,6 +1,6 @@
 """The ``follower`` command line: every subcommand of :data:`SUBCOMMANDS` (``run``,
-``sweep``, ``report``, ``teleop``, ``tune``, ``detect``, ``bench-detectors``, ``diagram``,
-``import-trajectories``).
+``sweep``, ``report``, ``compare``, ``teleop``, ``tune``, ``detect``, ``bench-detectors``,
+``diagram``, ``import-trajectories``).
 
 The command line is the application layer: it lives in ``diagrams/`` with the diagrams it
 runs, and the library (``follower/``) never imports it. Each subcommand lives in its own
@@ -28,6 +28,8 @@ SUBCOMMANDS = {
     "teleop": ("diagrams.teleop", "drive the leader robot from the keyboard in Meshcat"),
     "sweep": ("diagrams.sweep", "many varied runs per scene and --set combination, on Ray"),
     "report": ("diagrams.report_command", "a run's, sweep's or bench's figures as PNG + report.md"),
+    "compare": ("diagrams.compare_command", "sweep B against sweep A, paired run by run "
+                "(same scene and variant seed)"),
     "tune": ("diagrams.tune", "critical gain and period of a PID loop by simulation; "
              "Ziegler-Nichols gains"),
 }

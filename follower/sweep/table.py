@@ -48,20 +48,23 @@ def write_runs_csv(path: Path, rows: list[dict], set_keys) -> None:
     write_text_atomic(path, buffer.getvalue())
 
 
+def parse_cell(text: str):
+    """A ``runs.csv`` cell parsed back: None (empty), a boolean, a number or JSON value,
+    else the text."""
+    if text == "":
+        return None
+    if text in ("true", "false"):
+        return text == "true"
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
 def read_runs_csv(path: Path) -> list[dict]:
     """Rows with numbers, booleans and empty cells (None) parsed back."""
-    def parse(text: str):
-        if text == "":
-            return None
-        if text in ("true", "false"):
-            return text == "true"
-        try:
-            return json.loads(text)
-        except ValueError:
-            return text
-
     with open(path, newline="") as f:
-        return [{k: (v if k in ("run_id", "scene", "error") else parse(v))
+        return [{k: (v if k in ("run_id", "scene", "error") else parse_cell(v))
                  for k, v in row.items()} for row in csv.DictReader(f)]
 
 
