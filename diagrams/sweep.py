@@ -7,7 +7,8 @@ and every variant seed ``S, S+1, ..., S+N-1``, the driver draws the variant
 ``DIR/runs/<id>/scene.yaml`` and runs it in a task; the task writes the run's
 ``metrics.json`` (and with ``--record`` its recording) beside it and returns the metrics.
 ``DIR/runs.csv``, ``DIR/summary.json`` and ``DIR/summary.md`` (:mod:`follower.sweep.table`)
-are rewritten as runs finish, so Ctrl-C keeps every finished row.
+are rewritten as runs finish, so Ctrl-C keeps every finished row (SIGTERM and SIGHUP
+alike, exit 128 + the signal; SIGINT works in a background job too).
 
 * Resumable: a run whose ``row.json`` exists is not run again; rerunning the same command on
   the same DIR runs only what is missing (another command on that DIR is refused);
@@ -32,6 +33,7 @@ from pathlib import Path
 import yaml
 
 from follower.errors import UserError
+from follower.interrupts import interruptible, signals_interrupt
 from follower.recording import write_text_atomic
 from follower.scene import load_scene, load_scene_text, scene_to_yaml
 from follower.sweep.overrides import apply_overrides, combinations, parse_set
@@ -198,8 +200,10 @@ def _start_ray(args):
     return ray
 
 
-def execute(runs: list[dict], directory: Path, args, set_keys) -> tuple[list[dict], bool]:
-    """Runs what is missing; returns every row (old and new) and whether it was interrupted."""
+def execute(runs: list[dict], directory: Path, args, set_keys) -> tuple[list[dict], int]:
+    """Runs what is missing; returns every row (old and new) and 0, or the exit code of the
+    signal that interrupted it (SIGINT 130, SIGTERM 143, SIGHUP 129: each is Ctrl-C here,
+    even when the sweep was started in the background, where a shell ignores SIGINT)."""
     rows: dict[str, dict] = {}
     pending = []
     for run in runs:
@@ -220,7 +224,7 @@ def execute(runs: list[dict], directory: Path, args, set_keys) -> tuple[list[dic
         progress.update(bool(error))
 
     progress = _Progress(len(pending), not args.quiet)
-    interrupted = False
+    interrupted = 0
     for run in pending:
         run_dir = directory / "runs" / run["run_id"]
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -234,21 +238,26 @@ def execute(runs: list[dict], directory: Path, args, set_keys) -> tuple[list[dic
         task = ray.remote(num_cpus=1, max_retries=0)(run_variant)
         refs = {task.remote(r["scene_yaml"], str(directory / "runs" / r["run_id"]),
                             r["duration_s"], args.record): r for r in todo}
-        try:
-            while refs:
-                ready, _ = ray.wait(list(refs), num_returns=1)
-                run = refs.pop(ready[0])
-                try:
-                    finish(run, ray.get(ready[0]), None)
-                except ray.exceptions.RayError as error:
-                    finish(run, None, _error_line(error))
-        except KeyboardInterrupt:
-            interrupted = True
-            for ref in refs:
-                ray.cancel(ref, force=True)
-        finally:
-            progress.close()
-            ray.shutdown()
+        # A signal while a row is written waits for the next wait: the files stay whole.
+        with signals_interrupt() as signals:
+            try:
+                while refs:
+                    with interruptible():
+                        ready, _ = ray.wait(list(refs), num_returns=1)
+                    run = refs.pop(ready[0])
+                    try:
+                        finish(run, ray.get(ready[0]), None)
+                    except ray.exceptions.RayError as error:
+                        finish(run, None, _error_line(error))
+            except KeyboardInterrupt:
+                # Ray's wait re-raises our Interrupted as a plain KeyboardInterrupt: the
+                # signal is the one the handler saw.
+                interrupted = signals.exit_code
+                for ref in refs:
+                    ray.cancel(ref, force=True)
+            finally:
+                progress.close()
+                ray.shutdown()
     return [rows[r["run_id"]] for r in runs if r["run_id"] in rows], interrupted
 
 
@@ -280,8 +289,7 @@ def run(args) -> int:
         print(f"  {g['scene']}{' ' + combo if combo else ''}: n={g['n']}, success {value}")
     if interrupted:
         print("interrupted: kept every finished run", file=sys.stderr)
-        return 130
-    return 0
+    return interrupted
 
 
 def _plot(directory: Path, rows: list[dict], set_keys) -> None:

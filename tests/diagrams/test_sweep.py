@@ -199,3 +199,33 @@ def test_a_sweep_against_a_running_one_machine_cluster(tmp_path):
             except subprocess.TimeoutExpired:
                 os.killpg(head.pid, signal.SIGKILL)
         shutil.rmtree(ray_dir, ignore_errors=True)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_stops_a_background_sweep_and_keeps_every_finished_row(tmp_path, signum):
+    """Started as a shell starts a background job (SIGINT ignored), on one worker; a signal
+    after the first row ends it with 128 + the signal, the finished rows in runs.csv and
+    resumable (the rerun runs only the rest)."""
+    out = tmp_path / "s"
+    argv = [sys.executable, "-m", "diagrams.cli", "sweep", str(EMPTY), "--runs", "6",
+            "--duration", "2.0", "--workers", "1", "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                        signal.SIG_IGN))
+    try:
+        deadline = time.monotonic() + 240
+        while not list(out.glob("runs/*/row.json")):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no run finished"
+            time.sleep(0.2)
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signum, err
+    assert "interrupted: kept every finished run" in err
+    rows = read_runs_csv(out / "runs.csv")
+    assert 1 <= len(rows) < 6 and all(r["error"] == "" for r in rows)
+    assert sorted(p.parent.name for p in out.glob("runs/*/row.json")) == sorted(
+        r["run_id"] for r in rows)
