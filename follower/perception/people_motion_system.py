@@ -85,7 +85,8 @@ class PeopleMotion(LeafSystem):
         """The pose the current scan is placed with: latched at its roll, or (before the
         roll, ``offset_s`` after the scan) the pose estimate of the moment."""
         latched = context.get_discrete_state(self._scan_pose_index).value()
-        if abs(latched[0] - self._scan_time(context)) < 1e-9:
+        scan_time = self._scan_time(context)  # -inf before the first scan, as latched[0]
+        if np.isfinite(scan_time) and abs(latched[0] - scan_time) < 1e-9:
             return np.asarray(latched[1:], dtype=float)
         return np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
 
