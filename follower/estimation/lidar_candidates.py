@@ -71,6 +71,23 @@ def continues(people_W, velocity_W, dt_s: float, last_xy, radius_m: float) -> np
     return np.linalg.norm(back - np.asarray(last_xy, dtype=float), axis=1) <= radius_m
 
 
+def same_body(people_W, velocity_W, time_s: float, track, params) -> np.ndarray:
+    """Mask of the candidates that are the body the track last followed (:func:`continues`):
+    the last lidar update's (``track.last_lidar_s``, ``last_lidar_xy``); with
+    ``lidar_continues_marker``, also the last accepted marker's, if it was the last accepted
+    measurement (``last_seen_s == last_marker_s``: the estimate then, ``last_seen_state``,
+    is at her back, as the candidate of a lidar behind her is). Doorway variant 19: she
+    turns right beyond the door, the marker turns away, and the first lidar update after
+    it meets a coasting track whose velocity has not turned with her."""
+    same = continues(people_W, velocity_W, time_s - track.last_lidar_s, track.last_lidar_xy,
+                     params.lidar_continuity_m)
+    if params.lidar_continues_marker and track.last_seen_s == track.last_marker_s:
+        same |= continues(people_W, velocity_W, time_s - track.last_marker_s,
+                          np.asarray(track.last_seen_state, dtype=float)[:2],
+                          params.lidar_continuity_m)
+    return same
+
+
 def velocity_fits(near, velocity, dt_s: float, last_xy, track_velocity, P_vv,
                   params) -> bool:
     """Whether a candidate's velocity is measured too: it must be known and believable. A

@@ -52,7 +52,8 @@ the path: walking past them is not ambiguous). Two candidates there within
 ``lidar_merge_gap_m`` of each other may merge into one cluster (a passer-by walking
 through her place): for ``lidar_merge_hold_s`` after, one candidate there is no lidar
 update. A candidate that continues the last lidar update's (moved back along its velocity)
-is that body: no occluder, not velocity-gated. With ``lidar_velocity_sigma_mps`` > 0 the
+is that body: no occluder, not velocity-gated (with ``lidar_continues_marker``, the last
+marker update's too). With ``lidar_velocity_sigma_mps`` > 0 the
 update measures the candidate's velocity too. The lidar never starts or re-acquires a
 track: identity comes only from the marker. Past ``max_lidar_only_s`` without the marker
 the track coasts and is lost as above. And when the marker, seen again, is gated out of a
@@ -99,9 +100,9 @@ from follower.conventions import (
 from follower.estimation import imm, kalman
 from follower.estimation.lidar_candidates import (  # noqa: F401 (standing_and_off: the API)
     close_pair,
-    continues,
     finite_candidates,
     occluders,
+    same_body,
     standing_and_off,
     velocity_fits,
 )
@@ -364,8 +365,7 @@ class TrackManager:
         people_W, velocity = finite_candidates(people_W, people_velocity_W)
         close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
         standing, off = standing_and_off(velocity, s.mean[2:], p)
-        same = continues(people_W, velocity, time_s - s.last_lidar_s, s.last_lidar_xy,
-                         p.lidar_continuity_m)
+        same = same_body(people_W, velocity, time_s, s, p)
         if s.status == TrackStatus.COASTING:
             close &= ~off | same  # picked up again after a gap: it must move like the track
         if np.count_nonzero(close) > 1:

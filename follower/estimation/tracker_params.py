@@ -109,6 +109,11 @@ class TrackerParams:
             same body [m]: it is neither an occluder nor too fast for the velocity gate (a
             person turning back towards the robot comes nearer on the line of sight, and
             faster than the constant-velocity track can turn). 0: no continuity.
+        lidar_continues_marker: a candidate that continues the last accepted marker
+            measurement likewise (moved back to its stamp, within ``lidar_continuity_m`` of
+            the estimate then) is the same body too (off: only the last lidar update's; the
+            first lidar update after the marker turns away with her, in a turn, is then
+            velocity-gated against a track that has not turned: doorway variant 19).
         lidar_velocity_check_m: a candidate's velocity is measured only if, moved back along
             it, the candidate lands this close to the last lidar update's (at most 0.5 s
             before) [m]: a body missed in the earlier scan of the velocity's pair is paired
@@ -169,6 +174,7 @@ class TrackerParams:
     lidar_velocity_gate_mps: float = 0.8
     lidar_velocity_sigma_mps: float = 0.3
     lidar_continuity_m: float = 0.25
+    lidar_continues_marker: bool = False
     lidar_velocity_check_m: float = 0.12
     lidar_merge_gap_m: float = 1.6
     lidar_merge_hold_s: float = 1.0

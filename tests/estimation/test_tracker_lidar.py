@@ -477,3 +477,40 @@ def test_slowing_into_a_corner_by_people_standing_keeps_the_lidar_update():
     assert worst(PARAMS) < 0.1
     assert worst(TrackerParams(camera_offset_m=[0.12, 0.0],
                                lidar_static_min_speed_mps=0.4)) > 0.4
+
+
+def turn_right(t):
+    """Walks +x at 0.9 m/s from (1.5, 0) and at t = 3 s turns right on the spot, walking -y
+    at 0.9 m/s (doorway variant 19: beyond the door, with the marker turning away)."""
+    if t < 3.0:
+        return np.array([1.5 + 0.9 * t, 0.0])
+    return np.array([4.2, -0.9 * (t - 3.0)])
+
+
+def test_the_lidar_keeps_her_through_a_turn_that_hides_the_marker_when_asked():
+    """The marker is last seen at 2.9 s; the lidar misses her at 3.0 and 3.1 s, as it does
+    beside a door jamb. Then the track coasts on +x and the candidate, walking -y, is 1.3 m/s
+    off its velocity: not it, and she is lost. ``lidar_continues_marker``: moved back along
+    its velocity to the marker's last stamp she is where the estimate was then, the body it
+    followed: the lidar keeps her."""
+    def go(continues_marker):
+        dut = TrackManager(TrackerParams(camera_offset_m=[0.12, 0.0],
+                                         lidar_continues_marker=continues_marker))
+        state, pose, worst = dut.initial_state(), np.zeros(3), 0.0
+        for k in range(int(round(6.0 / DT)) + 1):
+            t = k * DT
+            a = turn_right(t)
+            v = (turn_right(t + 0.15) - turn_right(t - 0.15)) / 0.3  # a 0.3 s window
+            missed = 2.95 < t < 3.15
+            state, _ = dut.step(state, time_s=t, pose=pose,
+                                measurement=marker(t, a, pose, t < 2.95),
+                                people_W=None if missed else np.array([a]),
+                                people_velocity_W=None if missed else np.array([v]))
+            worst = max(worst, float(np.linalg.norm(state.mean[:2] - a)))
+        return worst, state
+
+    worst, state = go(True)
+    assert worst < 0.3 and state.status == TrackStatus.TRACKING
+    assert state.source == UpdateSource.LIDAR and state.mean[3] < -0.7  # walking -y
+    worst_off, state_off = go(False)
+    assert worst_off > 1.0 and state_off.status != TrackStatus.TRACKING
