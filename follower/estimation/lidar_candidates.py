@@ -71,6 +71,19 @@ def continues(people_W, velocity_W, dt_s: float, last_xy, radius_m: float) -> np
     return np.linalg.norm(back - np.asarray(last_xy, dtype=float), axis=1) <= radius_m
 
 
+def merge_held(time_s: float, track, params, tolerance_s: float = 0.0) -> bool:
+    """Whether two candidates came together near the prediction within the last
+    ``lidar_merge_hold_s`` (one there now may be both, merged); with
+    ``lidar_merge_marker_clears``, not if the marker has been accepted since (it has told
+    which is hers: doorway variants 19 and 21, where the ends of the door's jambs are
+    person-sized candidates beside her as she walks through, and the hold outlasted her
+    marker, which turned away as she turned right beyond the door)."""
+    if time_s - track.last_close_pair_s > params.lidar_merge_hold_s + tolerance_s:
+        return False
+    return not (params.lidar_merge_marker_clears
+                and track.last_marker_s > track.last_close_pair_s)
+
+
 def same_body(people_W, velocity_W, time_s: float, track, params) -> np.ndarray:
     """Mask of the candidates that are the body the track last followed (:func:`continues`):
     the last lidar update's (``track.last_lidar_s``, ``last_lidar_xy``); with

@@ -51,16 +51,16 @@ prediction of a track walking at ``lidar_static_min_speed_mps`` or more, those s
 the path: walking past them is not ambiguous). Two candidates there within
 ``lidar_merge_gap_m`` of each other may merge into one cluster (a passer-by walking
 through her place): for ``lidar_merge_hold_s`` after, one candidate there is no lidar
-update. A candidate that continues the last lidar update's (moved back along its velocity)
-is that body: no occluder, not velocity-gated (with ``lidar_continues_marker``, the last
-marker update's too). With ``lidar_velocity_sigma_mps`` > 0 the
-update measures the candidate's velocity too. The lidar never starts or re-acquires a
-track: identity comes only from the marker. Past ``max_lidar_only_s`` without the marker
-the track coasts and is lost as above. And when the marker, seen again, is gated out of a
-track the lidar has carried, a few frames in a row and in one place, the lidar has followed
-someone else (a passer-by walking through the target's place while hiding her marker): the
-marker re-initialises the track (``marker_override_frames``), with the velocity of those
-frames.
+update (``lidar_merge_marker_clears``: unless the marker was accepted since). A candidate
+that continues the last lidar update's (moved back along its velocity) is that body: no
+occluder, not velocity-gated (``lidar_continues_marker``: the last marker update's too).
+With ``lidar_velocity_sigma_mps`` > 0 the update measures the candidate's velocity too.
+The lidar never starts or re-acquires a track: identity comes only from the marker. Past
+``max_lidar_only_s`` without the marker the track coasts and is lost as above. And when the
+marker, seen again, is gated out of a track the lidar has carried, a few frames in a row and
+in one place, the lidar has followed someone else (a passer-by walking through the target's
+place while hiding her marker): the marker re-initialises the track
+(``marker_override_frames``), with the velocity of those frames.
 ``TrackState.source`` says which sensor updated the track at each step (UpdateSource).
 
 While WAITING the estimate sits ``reference_distance_m`` straight ahead of the robot with
@@ -101,6 +101,7 @@ from follower.estimation import imm, kalman
 from follower.estimation.lidar_candidates import (  # noqa: F401 (standing_and_off: the API)
     close_pair,
     finite_candidates,
+    merge_held,
     occluders,
     same_body,
     standing_and_off,
@@ -372,7 +373,7 @@ class TrackManager:
             close &= ~standing  # walking past a pillar or someone standing: not them
         if np.count_nonzero(close) != 1:  # none, or ambiguous: identity from the marker only
             return False
-        if time_s - s.last_close_pair_s <= p.lidar_merge_hold_s + _TIME_TOLERANCE_S:
+        if merge_held(time_s, s, p, _TIME_TOLERANCE_S):
             return False  # two bodies there a moment ago, one now: merged, whoever it is
         near, near_velocity = people_W[close][0], velocity[close][0]
         if not same[close][0] and occluders(near[None, :], s.mean[:2], robot_xy,
