@@ -75,6 +75,11 @@ class SafetyParams:
             walker, ``u^2 / (2 b_p)`` for walking away along the heading at ``u`` (off: the
             arc check brakes for her ahead as for a wall, and caps a robot that rule 3
             would speed up away from someone closing in from behind; crowd variant 41).
+            Measured (session 15, 50 variants each, not adopted): crowd RMSE better in 23
+            runs, worse in 4 (mean -0.009 m, median 0.62 m the same), variant 41's
+            intrusion 1.15 -> 0.10 s but variant 49's 0 -> 0.65 s; person_stops variant 25
+            stops 0.842 m from her (0.857 m without: rule 5 braking for her back as for a
+            wall is part of what keeps the stop above 0.85 m); doorway the same.
     """
 
     enabled: bool = True
