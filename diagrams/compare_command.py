@@ -42,12 +42,19 @@ def _runs(path: Path, items: list[str], option: str) -> dict:
     if not is_sweep_dir(path) or not (path / "runs.csv").is_file():
         raise UserError(f"{path}: not a sweep folder (no runs.csv; see follower sweep --out)")
     sweep = load_sweep(path)
-    return select(sweep.runs, sweep.set_keys, _selection(items, option), str(path))
+    return select(sweep.runs, sweep.set_keys, _selection(items, option), str(path),
+                  f"{option} KEY=VALUE")
 
 
 def run(args) -> int:
     a = _runs(args.a, args.a_set, "--a-set")
     b = _runs(args.b, args.b_set, "--b-set")
+    if args.metric:
+        known = {k for runs in (a, b) for run in runs.values() for k in run}
+        for metric in args.metric:
+            if metric not in known:
+                raise UserError(f"--metric: {metric!r} is a column of neither {args.a} nor "
+                                f"{args.b} (see metrics.json)")
     result = compare_runs(a, b, args.metric or DEFAULT_METRICS)
     if not result:
         raise UserError(f"{args.b}: no run pairs up with {args.a} (no scene and variant seed "

@@ -8,7 +8,8 @@ and every variant seed ``S, S+1, ..., S+N-1``, the driver draws the variant
 ``metrics.json`` (and with ``--record`` its recording) beside it and returns the metrics.
 ``DIR/runs.csv``, ``DIR/summary.json`` and ``DIR/summary.md`` (:mod:`follower.sweep.table`)
 are rewritten as runs finish, so Ctrl-C keeps every finished row (SIGTERM and SIGHUP
-alike, exit 128 + the signal; SIGINT works in a background job too).
+alike, exit 128 + the signal; one the sweep was started ignoring, as under ``nohup``,
+stays ignored).
 
 * Resumable: a run whose ``row.json`` exists is not run again; rerunning the same command on
   the same DIR runs only what is missing (another command on that DIR is refused);
@@ -202,8 +203,10 @@ def _start_ray(args):
 
 def execute(runs: list[dict], directory: Path, args, set_keys) -> tuple[list[dict], int]:
     """Runs what is missing; returns every row (old and new) and 0, or the exit code of the
-    signal that interrupted it (SIGINT 130, SIGTERM 143, SIGHUP 129: each is Ctrl-C here,
-    even when the sweep was started in the background, where a shell ignores SIGINT)."""
+    signal that interrupted it (SIGINT 130, SIGTERM 143, SIGHUP 129: each is Ctrl-C here;
+    one that arrives while the last row is written ends nothing, but is the exit code). A
+    signal ignored when the sweep starts stays ignored (``nohup``'s SIGHUP; SIGINT in a
+    background job of a non-interactive shell: stop that with SIGTERM)."""
     rows: dict[str, dict] = {}
     pending = []
     for run in runs:
@@ -239,7 +242,7 @@ def execute(runs: list[dict], directory: Path, args, set_keys) -> tuple[list[dic
         refs = {task.remote(r["scene_yaml"], str(directory / "runs" / r["run_id"]),
                             r["duration_s"], args.record): r for r in todo}
         # A signal while a row is written waits for the next wait: the files stay whole.
-        with signals_interrupt() as signals:
+        with signals_interrupt(respect_ignored=True) as signals:
             try:
                 while refs:
                     with interruptible():
@@ -249,6 +252,7 @@ def execute(runs: list[dict], directory: Path, args, set_keys) -> tuple[list[dic
                         finish(run, ray.get(ready[0]), None)
                     except ray.exceptions.RayError as error:
                         finish(run, None, _error_line(error))
+                interrupted = signals.exit_code if signals.received is not None else 0
             except KeyboardInterrupt:
                 # Ray's wait re-raises our Interrupted as a plain KeyboardInterrupt: the
                 # signal is the one the handler saw.

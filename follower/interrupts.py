@@ -52,10 +52,13 @@ _active: SignalState | None = None
 
 
 @contextlib.contextmanager
-def signals_interrupt(signums=SIGNALS):
+def signals_interrupt(signums=SIGNALS, respect_ignored: bool = False):
     """While active, the first of ``signums`` interrupts the simulation (in
     :func:`interruptible`) or, arriving before it, waits for it; later signals and signals
-    after the simulation only are remembered, so the outputs are written whole.
+    after the simulation only are remembered, so the outputs are written whole. With
+    ``respect_ignored``, a signal that is ignored on entry stays ignored (``nohup`` ignores
+    SIGHUP, a non-interactive shell SIGINT for a background job: the convention that the
+    caller meant it so); the sweep does that.
 
     Yields:
         the :class:`SignalState`.
@@ -73,6 +76,8 @@ def signals_interrupt(signums=SIGNALS):
             state.armed = False
             raise Interrupted(signum)
 
+    if respect_ignored:
+        signums = [s for s in signums if signal.getsignal(s) is not signal.SIG_IGN]
     previous = {s: signal.signal(s, handler) for s in signums}
     state.installed = True
     _active = state

@@ -24,6 +24,7 @@ import numpy as np
 
 from follower.errors import UserError
 from follower.sweep.stats import quantile_interval
+from follower.sweep.table import format_cell
 
 DEFAULT_METRICS = ("success", "mean_distance_m", "rmse_distance_m", "mean_estimate_error_m",
                    "tracked_fraction", "mean_abs_bearing_rad", "other_person_intrusion_s",
@@ -41,7 +42,8 @@ class PairedMetric:
         n: pairs where both runs have a finite value.
         median_a, median_b: the medians of A's and B's values over those pairs.
         median_diff: the median of ``B - A`` over the pairs.
-        diff_ci95: its distribution-free 95 % interval (None where n is too small).
+        diff_ci95: its distribution-free 95 % interval (an end is None where n is too
+            small for it).
         mean_diff: the mean of ``B - A`` (the median is 0 when most pairs are the same).
         lower, higher, same: pairs where B is lower, higher, or the same to the bit.
         sign_p: the two-sided exact sign test over the ``lower + higher`` pairs that differ
@@ -84,7 +86,16 @@ def _number(value) -> float | None:
     return None
 
 
-def select(runs: list[dict], set_keys, selection: dict, label: str) -> dict:
+def _same_value(a, b) -> bool:
+    """``a == b`` for CSV cells, but a boolean equals only a boolean (``True == 1`` in
+    Python)."""
+    if isinstance(a, bool) or isinstance(b, bool):
+        return isinstance(a, bool) and isinstance(b, bool) and a == b
+    return a == b
+
+
+def select(runs: list[dict], set_keys, selection: dict, label: str,
+           option: str = "KEY=VALUE") -> dict:
     """The finished runs of one ``--set`` combination, keyed by ``(scene, variant_seed)``.
 
     Args:
@@ -92,6 +103,7 @@ def select(runs: list[dict], set_keys, selection: dict, label: str) -> dict:
         set_keys: its ``--set`` keys.
         selection: ``{key: value}`` choices among them (values as parsed from the CSV).
         label: the sweep's name in error messages.
+        option: the command-line option that makes a selection, for the messages.
 
     Raises:
         UserError: a selection key that is not one of the sweep's ``--set`` keys, a value
@@ -103,9 +115,9 @@ def select(runs: list[dict], set_keys, selection: dict, label: str) -> dict:
             raise UserError(f"{label}: --set key {key!r} is not one of the sweep's "
                             f"(it has: {known})")
     chosen = [r for r in runs if not r.get("error")
-              and all(r.get(k) == v for k, v in selection.items())]
+              and all(_same_value(r.get(k), v) for k, v in selection.items())]
     if selection and not chosen:
-        wanted = ", ".join(f"{k}={v}" for k, v in selection.items())
+        wanted = ", ".join(f"{k}={format_cell(v)}" for k, v in selection.items())
         raise UserError(f"{label}: no finished run has {wanted}")
     out: dict[tuple, dict] = {}
     for run in chosen:
@@ -113,7 +125,7 @@ def select(runs: list[dict], set_keys, selection: dict, label: str) -> dict:
         if key in out:
             free = [k for k in set_keys if k not in selection]
             raise UserError(f"{label}: several runs of {key[0]} variant {key[1]} (--set "
-                            f"combinations); pick one of {', '.join(free)} with KEY=VALUE")
+                            f"combinations); pick one of {', '.join(free)} with {option}")
         out[key] = run
     return out
 

@@ -136,7 +136,10 @@ class TrackerParams:
             the hold: the marker has said which body is hers since (off: the hold runs its
             time; in doorway variants 19 and 21 the jambs' ends, person-sized, paired with
             her in the door, and the hold outlasted her marker, which turned away as she
-            turned right beyond it: the track coasted on and was lost).
+            turned right beyond it: the track coasted on and was lost). Its risk: during a
+            real merge (one candidate left, so no new pair is stamped) one marker frame
+            ends the hold too, and the frames after it take the merged cluster (park
+            variant 3's case, a passer-by walking through her place).
         marker_override_frames: the marker, seen this many frames in a row (each within
             ``marker_override_radius_m`` of the one before, at most a frame missed between
             them) and gated out of a track the lidar has carried since the marker last

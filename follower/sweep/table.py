@@ -28,7 +28,8 @@ def columns(set_keys) -> list[str]:
     return [*ID_COLUMNS, *set_keys, *METRIC_KEYS, "error"]
 
 
-def _cell(value) -> str:
+def format_cell(value) -> str:
+    """A value as a ``runs.csv`` cell (the inverse of :func:`parse_cell`)."""
     if value is None:
         return ""
     if isinstance(value, bool):
@@ -44,7 +45,7 @@ def write_runs_csv(path: Path, rows: list[dict], set_keys) -> None:
                             lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({k: _cell(row.get(k)) for k in columns(set_keys)})
+        writer.writerow({k: format_cell(row.get(k)) for k in columns(set_keys)})
     write_text_atomic(path, buffer.getvalue())
 
 

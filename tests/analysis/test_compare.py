@@ -69,6 +69,12 @@ def test_a_sweep_of_several_combinations_needs_a_selection():
         select(runs, ["follow.k"], {"follow.x": 1}, "B")
     with pytest.raises(UserError, match="no finished run has follow.k=3"):
         select(runs, ["follow.k"], {"follow.k": 3}, "B")
+    flags = [_run("park", 0, mean_distance_m=1.0, **{"follow.on": True}),
+             _run("park", 0, mean_distance_m=1.1, **{"follow.on": 1})]
+    assert select(flags, ["follow.on"], {"follow.on": True}, "B")[("park", 0)][
+        "mean_distance_m"] == 1.0  # a boolean is not a number here (True == 1 in Python)
+    with pytest.raises(UserError, match="no finished run has follow.on=false"):
+        select(flags, ["follow.on"], {"follow.on": False}, "B")
 
 
 def test_failed_runs_are_left_out():
@@ -108,7 +114,10 @@ def test_the_command_names_the_bad_input_and_exits_2(tmp_path, capsys):
                ["follow.k"])
     missing = tmp_path / "nowhere"
     for argv, message in ((["compare", str(missing), str(a)], "not a sweep folder"),
-                          (["compare", str(a), str(b)], "pick one of follow.k"),
+                          (["compare", str(a), str(b)],
+                           "pick one of follow.k with --b-set KEY=VALUE"),
+                          (["compare", str(a), str(a), "--metric", "mean_distanse_m"],
+                           "'mean_distanse_m' is a column of neither"),
                           (["compare", str(a), str(b), "--b-set", "follow.k"],
                            "expected KEY=VALUE"),
                           (["compare", str(a), str(_sweep(tmp_path / "other", [

@@ -201,17 +201,18 @@ def test_a_sweep_against_a_running_one_machine_cluster(tmp_path):
         shutil.rmtree(ray_dir, ignore_errors=True)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
-def test_a_signal_stops_a_background_sweep_and_keeps_every_finished_row(tmp_path, signum):
-    """Started as a shell starts a background job (SIGINT ignored), on one worker; a signal
-    after the first row ends it with 128 + the signal, the finished rows in runs.csv and
-    resumable (the rerun runs only the rest)."""
+@pytest.mark.parametrize("signum, background", [(signal.SIGTERM, True),
+                                                (signal.SIGINT, False)])
+def test_a_signal_stops_a_sweep_and_keeps_every_finished_row(tmp_path, signum, background):
+    """On one worker; a signal after the first row ends it with 128 + the signal, the
+    finished rows in runs.csv and resumable. SIGTERM stops a sweep started as a
+    non-interactive shell starts a background job (SIGINT ignored, and left so)."""
     out = tmp_path / "s"
     argv = [sys.executable, "-m", "diagrams.cli", "sweep", str(EMPTY), "--runs", "6",
             "--duration", "2.0", "--workers", "1", "--out", str(out), "--quiet"]
+    sigint = signal.SIG_IGN if background else signal.SIG_DFL  # not inherited either way
     proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT,
-                                                                        signal.SIG_IGN))
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, sigint))
     try:
         deadline = time.monotonic() + 240
         while not list(out.glob("runs/*/row.json")):
@@ -229,3 +230,22 @@ def test_a_signal_stops_a_background_sweep_and_keeps_every_finished_row(tmp_path
     assert 1 <= len(rows) < 6 and all(r["error"] == "" for r in rows)
     assert sorted(p.parent.name for p in out.glob("runs/*/row.json")) == sorted(
         r["run_id"] for r in rows)
+
+
+def test_an_ignored_signal_stays_ignored_when_asked():
+    """``signals_interrupt(respect_ignored=True)`` (the sweep's) leaves ``nohup``'s SIGHUP
+    ignored; without it the handler takes it over (``follower run``'s)."""
+    from follower.interrupts import signals_interrupt
+
+    old = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    old_term = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        with signals_interrupt(respect_ignored=True):
+            assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) not in (signal.SIG_IGN, signal.SIG_DFL)
+        with signals_interrupt():
+            assert signal.getsignal(signal.SIGHUP) not in (signal.SIG_IGN, signal.SIG_DFL)
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, old)
+        signal.signal(signal.SIGTERM, old_term)
