@@ -139,7 +139,8 @@ class TrackerParams:
             turned right beyond it: the track coasted on and was lost). Its risk: during a
             real merge (one candidate left, so no new pair is stamped) one marker frame
             ends the hold too, and the frames after it take the merged cluster (park
-            variant 3's case, a passer-by walking through her place).
+            variant 3's case, a passer-by walking through her place). Measured (session
+            15): it does that in crowd variant 2, an identity switch; not adopted.
         marker_override_frames: the marker, seen this many frames in a row (each within
             ``marker_override_radius_m`` of the one before, at most a frame missed between
             them) and gated out of a track the lidar has carried since the marker last
