@@ -71,17 +71,27 @@ def continues(people_W, velocity_W, dt_s: float, last_xy, radius_m: float) -> np
     return np.linalg.norm(back - np.asarray(last_xy, dtype=float), axis=1) <= radius_m
 
 
+def note_ambiguity(track, people_W: np.ndarray, time_s: float, params,
+                   people_velocity_W=None) -> None:
+    """Stamps ``track.last_close_pair_s`` when two or more candidates (standing ones left
+    out while the track walks, as in the update) lie within ``lidar_ambiguity_radius_m`` of
+    the prediction, two of them within ``lidar_merge_gap_m`` of each other: for
+    ``lidar_merge_hold_s`` after, they may have merged into one cluster (whose centre may be
+    either's) or into one too wide for a person, and one candidate there is no lidar update
+    (park variant 3: a passer-by walking through her place)."""
+    if params.lidar_merge_gap_m <= 0.0 or people_W.size == 0:
+        return
+    people_W, velocity = finite_candidates(people_W, people_velocity_W)
+    standing, _ = standing_and_off(velocity, track.mean[2:], params)
+    close = np.linalg.norm(people_W - track.mean[:2], axis=1) <= params.lidar_ambiguity_radius_m
+    if close_pair(people_W[close & ~standing], params.lidar_merge_gap_m):
+        track.last_close_pair_s = time_s
+
+
 def merge_held(time_s: float, track, params, tolerance_s: float = 0.0) -> bool:
     """Whether two candidates came together near the prediction within the last
-    ``lidar_merge_hold_s`` (one there now may be both, merged); with
-    ``lidar_merge_marker_clears``, not if the marker has been accepted since (it has told
-    which is hers: doorway variants 19 and 21, where the ends of the door's jambs are
-    person-sized candidates beside her as she walks through, and the hold outlasted her
-    marker, which turned away as she turned right beyond the door)."""
-    if time_s - track.last_close_pair_s > params.lidar_merge_hold_s + tolerance_s:
-        return False
-    return not (params.lidar_merge_marker_clears
-                and track.last_marker_s > track.last_close_pair_s)
+    ``lidar_merge_hold_s`` (one there now may be both, merged)."""
+    return time_s - track.last_close_pair_s <= params.lidar_merge_hold_s + tolerance_s
 
 
 def same_body(people_W, velocity_W, time_s: float, track, params) -> np.ndarray:

@@ -51,9 +51,9 @@ prediction of a track walking at ``lidar_static_min_speed_mps`` or more, those s
 the path: walking past them is not ambiguous). Two candidates there within
 ``lidar_merge_gap_m`` of each other may merge into one cluster (a passer-by walking
 through her place): for ``lidar_merge_hold_s`` after, one candidate there is no lidar
-update (``lidar_merge_marker_clears``: unless the marker was accepted since). A candidate
-that continues the last lidar update's (moved back along its velocity) is that body: no
-occluder, not velocity-gated (``lidar_continues_marker``: the last marker update's too).
+update. A candidate that continues the last lidar update's (moved back along its
+velocity) is that body: no occluder, not velocity-gated (``lidar_continues_marker``: the
+last marker's too).
 With ``lidar_velocity_sigma_mps`` > 0 the update measures the candidate's velocity too.
 The lidar never starts or re-acquires a track: identity comes only from the marker. Past
 ``max_lidar_only_s`` without the marker the track coasts and is lost as above. And when the
@@ -102,6 +102,7 @@ from follower.estimation.lidar_candidates import (  # noqa: F401 (standing_and_o
     close_pair,
     finite_candidates,
     merge_held,
+    note_ambiguity,
     occluders,
     same_body,
     standing_and_off,
@@ -260,8 +261,8 @@ class TrackManager:
                     report = StepReport("gated", d2)
             self._predict_to(s, time_s)
             if people_W is not None and p.lidar_updates:
-                self._note_ambiguity(s, np.asarray(people_W, dtype=float), time_s,
-                                     people_velocity_W)
+                note_ambiguity(s, np.asarray(people_W, dtype=float), time_s, p,
+                               people_velocity_W)
             if not accepted and people_W is not None and p.lidar_updates and \
                     time_s - s.last_marker_s <= p.max_lidar_only_s + _TIME_TOLERANCE_S:
                 accepted = self._lidar_update(s, np.asarray(people_W, dtype=float), time_s,
@@ -396,23 +397,6 @@ class TrackManager:
         s.last_lidar_s, s.last_lidar_xy = time_s, near.copy()
         s.source = UpdateSource.LIDAR
         return True
-
-    def _note_ambiguity(self, s: TrackState, people_W: np.ndarray, time_s: float,
-                        people_velocity_W=None) -> None:
-        """Stamps ``last_close_pair_s`` when two or more candidates (standing ones left out
-        while the track walks, as in the update) lie within ``lidar_ambiguity_radius_m`` of
-        the prediction, two of them within ``lidar_merge_gap_m`` of each other: for
-        ``lidar_merge_hold_s`` after, they may have merged into one cluster (whose centre
-        may be either's) or into one too wide for a person, and one candidate there is no
-        lidar update (park variant 3: a passer-by walking through her place)."""
-        p = self.params
-        if p.lidar_merge_gap_m <= 0.0 or people_W.size == 0:
-            return
-        people_W, velocity = finite_candidates(people_W, people_velocity_W)
-        standing, _ = standing_and_off(velocity, s.mean[2:], p)
-        close = np.linalg.norm(people_W - s.mean[:2], axis=1) <= p.lidar_ambiguity_radius_m
-        if close_pair(people_W[close & ~standing], p.lidar_merge_gap_m):
-            s.last_close_pair_s = time_s
 
     # -- the filter: one constant-velocity model, or the IMM of two ------------------------
     def _imm(self) -> bool:

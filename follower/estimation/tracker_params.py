@@ -132,15 +132,6 @@ class TrackerParams:
             the prediction gives no lidar update (the track coasts on its own velocity, or
             follows the marker): a merge lasts while one walks through the other (0.8 s
             for two walkers crossing at 1 m/s).
-        lidar_merge_marker_clears: a marker measurement accepted after the close pair ends
-            the hold: the marker has said which body is hers since (off: the hold runs its
-            time; in doorway variants 19 and 21 the jambs' ends, person-sized, paired with
-            her in the door, and the hold outlasted her marker, which turned away as she
-            turned right beyond it: the track coasted on and was lost). Its risk: during a
-            real merge (one candidate left, so no new pair is stamped) one marker frame
-            ends the hold too, and the frames after it take the merged cluster (park
-            variant 3's case, a passer-by walking through her place). Measured (session
-            15): it does that in crowd variant 2, an identity switch; not adopted.
         marker_override_frames: the marker, seen this many frames in a row (each within
             ``marker_override_radius_m`` of the one before, at most a frame missed between
             them) and gated out of a track the lidar has carried since the marker last
@@ -187,7 +178,6 @@ class TrackerParams:
     lidar_velocity_check_m: float = 0.12
     lidar_merge_gap_m: float = 1.6
     lidar_merge_hold_s: float = 1.0
-    lidar_merge_marker_clears: bool = False
     marker_override_frames: int = 3
     marker_override_radius_m: float = 0.4
 

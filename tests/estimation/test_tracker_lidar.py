@@ -514,35 +514,3 @@ def test_the_lidar_keeps_her_through_a_turn_that_hides_the_marker_when_asked():
     assert state.source == UpdateSource.LIDAR and state.mean[3] < -0.7  # walking -y
     worst_off, state_off = go(False)
     assert worst_off > 1.0 and state_off.status != TrackStatus.TRACKING
-
-
-def test_a_marker_after_two_candidates_came_together_ends_the_merge_hold_when_asked():
-    """She walks past a door jamb's end, a person-sized candidate of unknown velocity at
-    (3.6, 0.5): for 1.3 s it is within the ambiguity radius of the prediction, a close pair
-    with her. The marker sees her on till 3.4 s, then she turns right and it turns away. The
-    hold (1 s after the pair, to 4.0 s) keeps the lidar off her while the track coasts on
-    +x; by then she walks -y, off its velocity, and is lost. ``lidar_merge_marker_clears``:
-    the marker, accepted after the pair, has said which body is hers: the lidar takes her
-    at the first scan after the marker and keeps her (doorway variant 21)."""
-    jamb = np.array([3.6, 0.5])
-
-    def go(clears):
-        dut = TrackManager(TrackerParams(camera_offset_m=[0.12, 0.0],
-                                         lidar_merge_marker_clears=clears))
-        state, pose, worst = dut.initial_state(), np.zeros(3), 0.0
-        for k in range(int(round(6.0 / DT)) + 1):
-            t = k * DT
-            a = turn_right(t, turn_s=3.5)
-            v = (turn_right(t + 0.15, 3.5) - turn_right(t - 0.15, 3.5)) / 0.3
-            state, _ = dut.step(state, time_s=t, pose=pose,
-                                measurement=marker(t, a, pose, t < 3.45),
-                                people_W=np.array([a, jamb]),
-                                people_velocity_W=np.array([v, [np.nan, np.nan]]))
-            worst = max(worst, float(np.linalg.norm(state.mean[:2] - a)))
-        return worst, state
-
-    worst, state = go(True)
-    assert worst < 0.3 and state.status == TrackStatus.TRACKING
-    assert state.source == UpdateSource.LIDAR and state.mean[3] < -0.7
-    worst_held, state_held = go(False)
-    assert worst_held > 1.0 and state_held.status != TrackStatus.TRACKING
