@@ -113,7 +113,10 @@ class TrackerParams:
             measurement likewise (moved back to its stamp, within ``lidar_continuity_m`` of
             the estimate then) is the same body too (off: only the last lidar update's; the
             first lidar update after the marker turns away with her, in a turn, is then
-            velocity-gated against a track that has not turned: doorway variant 19).
+            velocity-gated against a track that has not turned: doorway variant 19, lost
+            for 8.6 s, RMSE 1.92 m; with it 0.11 m). Session 15, 50 variants: doorway p95
+            RMSE 0.93 -> 0.66 m (2 runs better, the rest the same to the bit); crowd, park
+            (50), person_stops (20) and u_turn (10 against HEAD) the same to the bit.
         lidar_velocity_check_m: a candidate's velocity is measured only if, moved back along
             it, the candidate lands this close to the last lidar update's (at most 0.5 s
             before) [m]: a body missed in the earlier scan of the velocity's pair is paired
@@ -174,7 +177,7 @@ class TrackerParams:
     lidar_velocity_gate_mps: float = 0.8
     lidar_velocity_sigma_mps: float = 0.3
     lidar_continuity_m: float = 0.25
-    lidar_continues_marker: bool = False
+    lidar_continues_marker: bool = True
     lidar_velocity_check_m: float = 0.12
     lidar_merge_gap_m: float = 1.6
     lidar_merge_hold_s: float = 1.0
