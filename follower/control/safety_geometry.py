@@ -51,13 +51,19 @@ def _speed_change_s(speed_mps: float, horizon_s: float, from_speed_mps: float | 
     return min(abs(from_speed_mps - speed_mps) / decel_mps2, horizon_s)
 
 
+def _ramp_m(tau: np.ndarray, speed_mps: float, from_speed_mps: float,
+            decel_mps2: float) -> np.ndarray:
+    """How far the robot has driven at each ``tau`` within its speed change [m]: from
+    ``from_speed_mps`` towards ``speed_mps`` at ``decel_mps2``."""
+    return from_speed_mps * tau \
+        + 0.5 * math.copysign(decel_mps2, speed_mps - from_speed_mps) * tau**2
+
+
 def _travelled_m(tau: np.ndarray, braking_s: float, speed_mps: float, from_speed_mps: float,
                  decel_mps2: float) -> np.ndarray:
-    """How far the robot has driven at each ``tau`` [m]: from ``from_speed_mps`` towards
-    ``speed_mps`` at ``decel_mps2`` for ``braking_s``, then at ``speed_mps``."""
-    accel = math.copysign(decel_mps2, speed_mps - from_speed_mps)
-    during = np.minimum(tau, braking_s)
-    return from_speed_mps * during + 0.5 * accel * during**2 \
+    """How far the robot has driven at each ``tau`` [m]: :func:`_ramp_m` for ``braking_s``,
+    then at ``speed_mps``."""
+    return _ramp_m(np.minimum(tau, braking_s), speed_mps, from_speed_mps, decel_mps2) \
         + speed_mps * np.maximum(tau - braking_s, 0.0)
 
 
@@ -77,7 +83,7 @@ def closest_approach(person_B, velocity_B, speed_mps: float, horizon_s: float,
     braking = _speed_change_s(speed_mps, horizon_s, from_speed_mps, decel_mps2)
     if braking is not None:
         tau = np.linspace(0.0, braking, int(math.ceil(braking / 0.02)) + 1)
-        x = _travelled_m(tau, braking, speed_mps, from_speed_mps, decel_mps2)
+        x = _ramp_m(tau, speed_mps, from_speed_mps, decel_mps2)  # tau <= braking: the hot path
         rel_x, rel_y = p[0] + w[0] * tau - x, p[1] + w[1] * tau
         gaps = np.hypot(rel_x, rel_y)
         k = int(np.argmin(gaps))
