@@ -128,6 +128,11 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
         if known else np.zeros_like(people_B)
     half_width = footprint_radius_m + params.corridor_margin_m
     ahead = in_corridor(people_B, half_width, footprint_radius_m=footprint_radius_m)
+    capping = ahead  # rule 1's: with corridor_at_stop, judged at their stop points
+    if params.corridor_at_stop and known and params.person_decel_mps2 > 0.0:
+        stop_B = people_B + velocities_B * (np.hypot(velocities_B[:, 0], velocities_B[:, 1])
+                                            / (2.0 * params.person_decel_mps2))[:, None]
+        capping = in_corridor(stop_B, half_width, footprint_radius_m=footprint_radius_m)
     rule = NONE
     rule_1_cap = math.inf
 
@@ -137,18 +142,25 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
         return len(behind) == 0 or \
             float(np.min(-behind[:, 0])) > footprint_radius_m + params.rear_clearance_m
 
+    gaps = np.hypot(people_B[:, 0], people_B[:, 1])
+
+    def nearest_of(mask) -> tuple[float, float]:
+        """(distance, speed towards the base) of the nearest person in ``mask``."""
+        k = int(np.flatnonzero(mask)[np.argmin(gaps[mask])])
+        approach = -float(velocities_B[k] @ people_B[k]) / max(float(gaps[k]), 1e-9) \
+            if known else math.inf
+        return float(gaps[k]), approach
+
     if np.any(ahead):
-        gaps = np.hypot(people_B[:, 0], people_B[:, 1])
-        k = int(np.flatnonzero(ahead)[np.argmin(gaps[ahead])])
-        nearest = float(gaps[k])
-        approach = -float(velocities_B[k] @ people_B[k]) / max(nearest, 1e-9) if known \
-            else math.inf
+        nearest, approach = nearest_of(ahead)
         if nearest < params.give_way_distance_m and params.max_reverse_mps > 0.0 \
                 and approach >= params.give_way_approach_mps:
             if rear_free():
                 back = min(params.max_reverse_mps,
                            params.give_way_gain * (params.give_way_distance_m - nearest))
                 return -back, omega_radps, GIVING_WAY
+    if np.any(capping):
+        nearest, approach = nearest_of(capping)
         cap = rule_1_cap = speed_cap(nearest, params, away_mps=-approach if known else 0.0)
         if v_mps > cap:
             v_mps, rule = cap, BRAKING_CAP

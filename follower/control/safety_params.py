@@ -80,6 +80,11 @@ class SafetyParams:
             intrusion 1.15 -> 0.10 s but variant 49's 0 -> 0.65 s; person_stops variant 25
             stops 0.842 m from her (0.857 m without: rule 5 braking for her back as for a
             wall is part of what keeps the stop above 0.85 m); doorway the same.
+        corridor_at_stop: rule 1 judges who is in the corridor where each would stand if
+            they stopped now at ``person_decel_mps2``, ``p + w |w| / (2 b_p)`` (``w`` their
+            velocity over the ground; as measured now without a velocity): a crosser
+            walking out of the way no longer caps the robot, one walking into it caps it
+            sooner. The cap itself, and rule 2's choice, are unchanged.
     """
 
     enabled: bool = True
@@ -106,6 +111,7 @@ class SafetyParams:
     obstacle_stop_m: float = 0.05
     returns_now: bool = True
     obstacle_walker_credit: bool = False
+    corridor_at_stop: bool = False
     yield_veer_rad: float = 0.0
     yield_veer_gain_mps: float = 0.1
     yield_veer_margin_m: float = 0.15

@@ -583,3 +583,33 @@ def test_a_walkers_returns_are_carried_on_with_the_walker_a_walls_stay():
     # Without candidates (or their velocities): the robot's drive alone.
     np.testing.assert_allclose(returns_now_B(returns, 1.0, 0.0, 0.1),
                                since_scan_B(returns, 1.0, 0.0, 0.1))
+
+
+def test_with_corridor_at_stop_rule_1_judges_people_where_they_would_stop():
+    """``corridor_at_stop``: who is in rule 1's corridor (half-width footprint + 0.15 =
+    0.46 m) is judged at ``p + w |w| / (2 b_p)``, 0.24 m on at 1.2 m/s: a crosser 0.3 m
+    off the path walking out no longer caps the robot, one 0.6 m off walking in does, with
+    the cap of where they are now; someone walking straight away is capped as before."""
+    only_1 = dataclasses.replace(P, yield_horizon_s=0.0, obstacle_horizon_m=0.0)
+    at_stop = dataclasses.replace(only_1, corridor_at_stop=True)
+
+    def command(params, person, velocity):
+        return safe_command(2.0, 0.0, people_B=[person], returns_B=np.zeros((0, 2)),
+                            footprint_radius_m=FOOT, params=params, velocities_B=[velocity])
+
+    def cap(person, velocity):  # rule 1's, at their distance and speed away now
+        d = math.hypot(*person)
+        return speed_cap(d, P, away_mps=float(np.dot(person, velocity)) / d)
+
+    out, into = ([1.0, 0.3], [0.0, 1.2]), ([1.0, 0.6], [0.0, -1.2])
+    np.testing.assert_allclose(command(only_1, *out)[0], cap(*out))
+    assert command(at_stop, *out) == (2.0, 0.0, NONE)
+    assert command(only_1, *into) == (2.0, 0.0, NONE)
+    np.testing.assert_allclose(command(at_stop, *into)[0], cap(*into))
+    assert cap(*into) < 2.0
+    away = ([1.5, 0.0], [1.0, 0.0])
+    assert command(at_stop, *away) == command(only_1, *away)
+    assert command(at_stop, *away)[0] == pytest.approx(speed_cap(1.5, P, away_mps=1.0))
+    # Without a velocity (unknown) they are judged where they are.
+    assert safe_command(2.0, 0.0, people_B=[out[0]], returns_B=np.zeros((0, 2)),
+                        footprint_radius_m=FOOT, params=at_stop)[0] < 2.0
