@@ -132,7 +132,10 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
     if params.corridor_at_stop and known and params.person_decel_mps2 > 0.0:
         stop_B = people_B + velocities_B * (np.hypot(velocities_B[:, 0], velocities_B[:, 1])
                                             / (2.0 * params.person_decel_mps2))[:, None]
-        capping = in_corridor(stop_B, half_width, footprint_radius_m=footprint_radius_m)
+        # ... of those ahead now: braking for someone behind walks them into the robot
+        # (crowd variant 41: fay crossing its back, her stop point just ahead of the base).
+        capping = in_corridor(stop_B, half_width, footprint_radius_m=footprint_radius_m) \
+            & (people_B[:, 0] > 0.0)
     rule = NONE
     rule_1_cap = math.inf
 

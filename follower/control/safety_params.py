@@ -84,7 +84,9 @@ class SafetyParams:
             they stopped now at ``person_decel_mps2``, ``p + w |w| / (2 b_p)`` (``w`` their
             velocity over the ground; as measured now without a velocity): a crosser
             walking out of the way no longer caps the robot, one walking into it caps it
-            sooner. The cap itself, and rule 2's choice, are unchanged.
+            sooner; only those ahead of the base now count (braking for someone behind
+            walks them into the robot). The cap itself, and rule 2's choice, are
+            unchanged.
     """
 
     enabled: bool = True

@@ -610,6 +610,11 @@ def test_with_corridor_at_stop_rule_1_judges_people_where_they_would_stop():
     away = ([1.5, 0.0], [1.0, 0.0])
     assert command(at_stop, *away) == command(only_1, *away)
     assert command(at_stop, *away)[0] == pytest.approx(speed_cap(1.5, P, away_mps=1.0))
+    # Someone behind the base whose stop point is ahead of it is not braked for (that
+    # would walk them into the robot's back).
+    behind = ([-0.1, 0.2], [1.5, 0.0])
+    assert in_corridor(np.array([[-0.1 + 1.5 * 1.5 / 6.0, 0.2]]), FOOT + P.corridor_margin_m)[0]
+    assert command(at_stop, *behind) == (2.0, 0.0, NONE)
     # Without a velocity (unknown) they are judged where they are.
     assert safe_command(2.0, 0.0, people_B=[out[0]], returns_B=np.zeros((0, 2)),
                         footprint_radius_m=FOOT, params=at_stop)[0] < 2.0
