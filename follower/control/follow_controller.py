@@ -118,10 +118,6 @@ class FollowParams:
             stop from any pace [s] (0: she may stop dead, and the robot then trails a
             0.8 m/s walker at 1.2 m). 0.9: people stop within a step or two, and brake
             harder the faster they walk.
-        target_stop_distance_m: ``D``, the farthest the braking cap assumes the target walks
-            while she stops [m] (0: no limit, her stop takes ``T`` from any pace). People stop
-            within a step or two, and a step lengthens little with pace: a fast walker stops
-            harder, in ``min(T, 2 D / p)`` from her pace ``p``.
         stop_keeps_decel: once she slows, the braking cap assumes her stop keeps its
             deceleration (False: a stop from any speed takes ``T``, so a person half-way
             through a stop is given a fresh ``T`` from her present speed, ``v_t T / 2`` of
@@ -232,7 +228,6 @@ class FollowParams:
     braking_decel_mps2: float = 1.4
     braking_margin_m: float = 0.1
     target_stop_time_s: float = 0.9
-    target_stop_distance_m: float = 0.0
     reaction_time_s: float = 0.27
     stop_keeps_decel: bool = True
     coast_room: bool = False
@@ -266,7 +261,6 @@ class FollowParams:
             "max_reverse_mps": Range(0.0, 10.0), "search_speed_mps": Range(0.0, 10.0),
             "coast_catch_up_mps": Range(0.0, 10.0), "search_omega_radps": Range(0.0, 20.0),
             "braking_decel_mps2": Range(0.0, 20.0), "target_stop_time_s": Range(0.0, 10.0),
-            "target_stop_distance_m": Range(0.0, 10.0),
             "search_arrive_m": Range(0.0, 10.0), "braking_margin_m": Range(0.0, 10.0),
             "lead_time_s": Range(0.0, 5.0), "reaction_time_s": Range(0.0, 5.0),
             "company_radius_m": Range(0.0, 100.0),
@@ -420,11 +414,7 @@ def follow_step(*, distance_m: float, bearing_rad: float, status: int,
         if math.isfinite(v_stop) and status in seen:
             her = 0.0  # her stop's room, v_stop h (h = T / 2 slowed, or v / (2 b))
             if not in_company and params.target_stop_time_s > 0:
-                stop_s = params.target_stop_time_s  # min(T, 2 D / p)
-                p = pace if params.stop_keeps_decel else speed
-                if params.target_stop_distance_m > 0 and p > 0:
-                    stop_s = min(stop_s, 2.0 * params.target_stop_distance_m / p)
-                her = v_stop * stop_s / 2.0 * slowed
+                her = v_stop * params.target_stop_time_s / 2.0 * slowed
             elif in_company and params.company_stop_decel_mps2 > 0:
                 her = v_stop * v_stop / (2.0 * params.company_stop_decel_mps2)
             # A coast of c seconds has walked v_stop c of it.

@@ -520,31 +520,6 @@ def test_half_way_through_a_stop_she_has_only_the_rest_of_it(slowed_to):
     assert stop_gap(d, v_off, slowed_to, p / T) < 1.0 - P.braking_margin_m - 0.01
 
 
-@pytest.mark.parametrize("D", [0.5, 0.6])
-def test_with_a_stop_distance_a_fast_walker_stops_within_it_a_slow_one_in_T(D):
-    """``target_stop_distance_m`` D: her stop from pace p takes ``min(T, 2 D / p)``. A
-    walker faster than ``2 D / T`` gets the room D (she stops at ``p^2 / (2 D)``), and at
-    the cap's speed the robot stops ``margin`` inside the reference behind that stop; a
-    slower one keeps ``p T / 2``, the cap without D to the bit."""
-    with_d = FollowParams(target_stop_distance_m=D)
-    T = with_d.target_stop_time_s
-    for d, v_t in [(1.2, 1.5), (1.1, 1.3), (1.3, 0.8), (1.05, 0.5)]:
-        m_d = m_0 = FollowMemory()
-        for _ in range(5):
-            v_d, _, m_d = step(d=d, forward=v_t, speed=v_t, memory=m_d, params=with_d)
-            v_0, _, m_0 = step(d=d, forward=v_t, speed=v_t, memory=m_0, params=P)
-        if v_t * T / 2 <= D:
-            assert v_d == v_0
-            continue
-        room = d - 1.0 + P.braking_margin_m + D
-        np.testing.assert_allclose(v_d, min(braking_cap(room), v_t + KP_D * (d - 1.0 - E0_D)))
-        assert v_d < v_0
-        np.testing.assert_allclose(stop_gap(d, v_d, v_t, v_t * v_t / (2 * D)),
-                                   1.0 - P.braking_margin_m, atol=2e-3)
-    with pytest.raises(ValueError, match="target_stop_distance_m"):
-        FollowParams(target_stop_distance_m=-0.1).validate()
-
-
 def test_her_pace_follows_her_speed_up_at_once_down_at_the_decay_and_resets_unseen():
     memory = FollowMemory()
     for speed in (0.5, 1.3):
