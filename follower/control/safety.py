@@ -20,7 +20,10 @@ and the raw returns behind the robot:
    ``b_p = person_decel_mps2``, the hardest stop a walking person makes: the robot can
    always stop ``d_min`` short of a person who stands, or who walks away and stops that
    hard. (Without ``u``, a follower is held at ``d_min + v^2 / (2a)`` behind a walker: at
-   1.2 m/s, 1.2 m to the body.) The target is a person like any other here.
+   1.2 m/s, 1.2 m to the body.) The target is a person like any other here. Who is in the
+   corridor is judged where each would stand if they stopped now, ``p + w |w| / (2 b_p)``
+   (``corridor_at_stop``; of those ahead of the base now): a crosser walking out of the
+   way does not cap the robot, one walking into it caps it sooner.
 2. **Giving way.** When someone closer than ``give_way_distance_m`` ahead walks *towards*
    the robot (the target turned round and walks back, a passer-by walks at the robot: the
    nearest person's velocity towards the base is at least ``give_way_approach_mps``), the

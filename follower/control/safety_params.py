@@ -86,7 +86,9 @@ class SafetyParams:
             walking out of the way no longer caps the robot, one walking into it caps it
             sooner; only those ahead of the base now count (braking for someone behind
             walks them into the robot). The cap itself, and rule 2's choice, are
-            unchanged.
+            unchanged. Session 16, 50 variants each: crowd RMSE better in 39 runs, worse in
+            7 (median 0.624 -> 0.613 m), park the same within noise, doorway the same to
+            the bit; off, the crosser is judged where she is.
     """
 
     enabled: bool = True
@@ -113,7 +115,7 @@ class SafetyParams:
     obstacle_stop_m: float = 0.05
     returns_now: bool = True
     obstacle_walker_credit: bool = False
-    corridor_at_stop: bool = False
+    corridor_at_stop: bool = True
     yield_veer_rad: float = 0.0
     yield_veer_gain_mps: float = 0.1
     yield_veer_margin_m: float = 0.15

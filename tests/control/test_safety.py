@@ -590,7 +590,8 @@ def test_with_corridor_at_stop_rule_1_judges_people_where_they_would_stop():
     0.46 m) is judged at ``p + w |w| / (2 b_p)``, 0.24 m on at 1.2 m/s: a crosser 0.3 m
     off the path walking out no longer caps the robot, one 0.6 m off walking in does, with
     the cap of where they are now; someone walking straight away is capped as before."""
-    only_1 = dataclasses.replace(P, yield_horizon_s=0.0, obstacle_horizon_m=0.0)
+    only_1 = dataclasses.replace(P, yield_horizon_s=0.0, obstacle_horizon_m=0.0,
+                                 corridor_at_stop=False)
     at_stop = dataclasses.replace(only_1, corridor_at_stop=True)
 
     def command(params, person, velocity):
