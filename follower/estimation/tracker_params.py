@@ -47,6 +47,16 @@ class TrackerParams:
             chain).
         manoeuvre_mode_s: how long a manoeuvre (a stop, a start, a turn) lasts on
             average [s].
+        manoeuvre_velocity: the estimate reports the manoeuvring model's velocity (its
+            position stays the IMM's mix; the filter itself is unchanged). At 20 Hz and
+            ~1 cm of noise a stop hardly tells the models apart (a 1 m/s^2 deceleration
+            moves her 1.3 mm a frame off the constant-velocity prediction), so the
+            manoeuvring model's probability stays ~0.1 through it and the mix's velocity
+            follows the walking model's, ~0.09 m/s too fast while she slows; the
+            manoeuvring model's is half as late (replayed detections of person_stops and
+            park runs: bias while she slows +0.088 -> +0.043 m/s, while she starts
+            -0.087 -> -0.060 m/s, walking steadily the same +0.003 m/s, its noise 0.061 ->
+            0.073 m/s). The feed-forward and the braking cap follow her stops with it.
         initial_velocity_sigma_mps: velocity uncertainty [m/s] (1 sigma) of a newly
             (re-)initialised track.
         gate_mahalanobis_sq: gate on the squared Mahalanobis distance of the innovation
@@ -158,6 +168,7 @@ class TrackerParams:
     manoeuvre_acceleration_sigma_mps2: float = 3.0
     walking_mode_s: float = 5.0
     manoeuvre_mode_s: float = 1.0
+    manoeuvre_velocity: bool = False
     initial_velocity_sigma_mps: float = 1.0
     gate_mahalanobis_sq: float = 13.8
     gate_min_radius_m: float = 0.5
