@@ -11,6 +11,12 @@ detector's output is state). Errors are the tracker's estimate vs the true targe
 in metres. A LOST track holds still, so the (search-less) robot stops; a walker that leaves
 its view then is never seen again, which the "all steps" numbers include.
 
+A second scenario, *stops*: at the camera's 20 Hz and the fitted noise, a walker at
+0.9-1.4 m/s brakes to a stand in 0.7-1.2 s, walks on and stops again, a follower 1.1 m
+behind; the reported speed's bias while she slows, while she starts and while she walks
+steadily, with the IMM's mix and with ``manoeuvre_velocity`` (the manoeuvring model's),
+side by side on the same measurements.
+
 Run: .venv/bin/python benchmarks/bench_tracker.py
 """
 
@@ -91,8 +97,11 @@ def run_seed(seed, params):
 
 
 def filterpy_residual(params, seed=0, n_steps=600):
-    """Max |difference| in mean and covariance vs filterpy's KalmanFilter, open gate."""
-    params = TrackerParams(**{**params.__dict__, "gate_mahalanobis_sq": 1e12})
+    """Max |difference| in mean and covariance vs filterpy's KalmanFilter, open gate, with
+    the tracker's single constant-velocity model (no IMM; its algebra is checked against
+    filterpy's IMMEstimator in tests/estimation/test_imm.py)."""
+    params = TrackerParams(**{**params.__dict__, "gate_mahalanobis_sq": 1e9,
+                              "manoeuvre_acceleration_sigma_mps2": 0.0})
     manager = TrackManager(params)
     rng = np.random.default_rng(seed)
     state = manager.initial_state()
@@ -167,6 +176,53 @@ def time_per_step(params, n_steps=3000):
     return pure_ms, filterpy_ms, drake_ms
 
 
+STOP_SEEDS = 20
+STOP_DT = 0.05
+
+
+def stop_walk(rng):
+    """Times, positions and speeds of walk, stop, stand, walk on, stop (along +x)."""
+    pace, brake_s = rng.uniform(0.9, 1.4), rng.uniform(0.7, 1.2)
+    phases = [(3.0, pace, pace), (brake_s, pace, 0.0), (2.0, 0.0, 0.0), (brake_s, 0.0, pace),
+              (3.0, pace, pace), (brake_s, pace, 0.0), (2.0, 0.0, 0.0)]
+    t, x, v = [0.0], [2.0], [pace]
+    for duration, v0, v1 in phases:
+        for k in range(1, int(round(duration / STOP_DT)) + 1):
+            s = k * STOP_DT / duration
+            speed = v0 + (v1 - v0) * s
+            x.append(x[-1] + 0.5 * (v[-1] + speed) * STOP_DT)
+            v.append(speed)
+            t.append(t[-1] + STOP_DT)
+    return np.array(t), np.array(x), np.array(v)
+
+
+def stop_biases(manoeuvre_velocity):
+    """Mean reported-minus-true speed [m/s] while slowing, starting and walking steadily."""
+    params = TrackerParams(period_s=STOP_DT, manoeuvre_velocity=manoeuvre_velocity)
+    errors = {"slowing": [], "starting": [], "steady": []}
+    for seed in range(STOP_SEEDS):
+        rng = np.random.default_rng(seed)
+        t, x, v = stop_walk(rng)
+        manager = TrackManager(params)
+        state = manager.initial_state((x[0] - 1.1, 0.0, 0.0))
+        accel = np.gradient(v, t)
+        for k in range(len(t)):
+            pose = (x[k] - 1.1, 0.0, 0.0)
+            r, b = world_to_measurement((x[k], 0.2), pose, params.camera_offset_m)
+            r += params.range_sigma(r) * rng.standard_normal()
+            b += params.bearing_sigma_rad * rng.standard_normal()
+            state, _ = manager.step(state, time_s=t[k], pose=pose,
+                                    measurement=[1.0, r, b, t[k]])
+            if t[k] < 1.0:
+                continue
+            error = math.hypot(*state.mean[2:]) - v[k]
+            kind = ("slowing" if accel[k] < -0.3 else "starting" if accel[k] > 0.3
+                    else "steady" if v[k] > 0.5 else None)
+            if kind:
+                errors[kind].append(error)
+    return {kind: (np.mean(e), np.sqrt(np.mean(np.square(e)))) for kind, e in errors.items()}
+
+
 def main():
     params = TrackerParams()
     wall = time.perf_counter()
@@ -198,6 +254,13 @@ def main():
           f"filterpy predict+update {filterpy_ms:.4f} (ratio pure/filterpy "
           f"{pure_ms / filterpy_ms:.2f}), TargetTracker in Simulator {drake_ms:.4f} "
           f"(ratio drake/pure {drake_ms / pure_ms:.2f})")
+    mix, model = stop_biases(False), stop_biases(True)
+    print(f"stops: {STOP_SEEDS} seeds at {1 / STOP_DT:.0f} Hz, reported speed minus true [m/s], "
+          f"mean (rms): the IMM's mix | manoeuvre_velocity")
+    for kind in ("slowing", "starting", "steady"):
+        (b0, r0), (b1, r1) = mix[kind], model[kind]
+        print(f"  {kind:8s} {b0:+.3f} ({r0:.3f}) | {b1:+.3f} ({r1:.3f})   bias ratio "
+              f"{b1 / b0 if abs(b0) > 1e-9 else math.nan:.2f}")
     print(f"wall time {time.perf_counter() - wall:.1f} s")
 
 

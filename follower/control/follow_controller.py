@@ -173,7 +173,11 @@ class FollowParams:
             to her 0.898 m at 0.4, 0.855 m at 0.3 (target >= 0.85 in every run). 0.27
             with ``stop_keeps_decel`` (session 13; person_stops, 20 variants, closest
             0.864 -> 0.900 m with it at 0.33, 0.875 m at 0.27, 0.840 m at 0.22; park 1.147 ->
-            1.124 m at 0.27, better in 20 of 20).
+            1.124 m at 0.27, better in 20 of 20). 0.24 with the tracker's
+            ``manoeuvre_velocity``, which sees her stops sooner (session 17, 50 variants:
+            person_stops 1.111 -> 1.097 m, closest in each run 0.893 -> 0.915 m (median),
+            of all 0.854 m; park 1.1215 -> 1.1149 m; at 0.22 person_stops variant 35
+            stopped 0.846 m from her).
         forward_distance: the distance error of a free way is the forward distance
             ``d = r cos(phi)`` (eqs. 3.20-3.21, the thesis) rather than the range ``r``. At a
             large bearing (she has turned a corner, or comes out from behind an obstacle the
@@ -228,7 +232,7 @@ class FollowParams:
     braking_decel_mps2: float = 1.4
     braking_margin_m: float = 0.1
     target_stop_time_s: float = 0.9
-    reaction_time_s: float = 0.27
+    reaction_time_s: float = 0.24
     stop_keeps_decel: bool = True
     coast_room: bool = False
     pace_decay_mps2: float = 0.5

@@ -56,7 +56,11 @@ class TrackerParams:
             manoeuvring model's is half as late (replayed detections of person_stops and
             park runs: bias while she slows +0.088 -> +0.043 m/s, while she starts
             -0.087 -> -0.060 m/s, walking steadily the same +0.003 m/s, its noise 0.061 ->
-            0.073 m/s). The feed-forward and the braking cap follow her stops with it.
+            0.073 m/s). The feed-forward and the braking cap follow her stops with it,
+            and the follow law's ``reaction_time_s`` is 0.24 s with it (0.27 without):
+            park, 50 variants, mean distance 1.1215 -> 1.1149 m (40 better, 10 worse) and
+            the closest to her 0.875 -> 0.881 m (median); person_stops 1.111 -> 1.097 m, the
+            closest in each run 0.893 -> 0.915 m (median), of all 50 0.858 -> 0.854 m.
         initial_velocity_sigma_mps: velocity uncertainty [m/s] (1 sigma) of a newly
             (re-)initialised track.
         gate_mahalanobis_sq: gate on the squared Mahalanobis distance of the innovation
@@ -168,7 +172,7 @@ class TrackerParams:
     manoeuvre_acceleration_sigma_mps2: float = 3.0
     walking_mode_s: float = 5.0
     manoeuvre_mode_s: float = 1.0
-    manoeuvre_velocity: bool = False
+    manoeuvre_velocity: bool = True
     initial_velocity_sigma_mps: float = 1.0
     gate_mahalanobis_sq: float = 13.8
     gate_min_radius_m: float = 0.5

@@ -37,8 +37,9 @@ class TargetTracker(LeafSystem):
       velocities, ``[count, x_m, y_m, vx_mps, vy_mps, ...]``
       (:class:`~follower.perception.people_motion_system.PeopleMotion`). Unconnected: the
       marker alone updates the track.
-    * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W``.
-    * ``target_covariance``: the 4x4 covariance of ``target_estimate``, row-major (16)
+    * ``target_estimate``: ``[x_m, y_m, vx_mps, vy_mps]`` of the target in ``W`` (the
+      IMM's mix; the velocity the manoeuvring model's with ``manoeuvre_velocity``).
+    * ``target_covariance``: the 4x4 covariance of the IMM's mix, row-major (16)
       [m^2, m^2/s, m^2/s^2].
     * ``track_status``: ``[status]``, a :class:`~follower.conventions.TrackStatus`
       (0 waiting, 1 tracking, 2 coasting, 3 lost).

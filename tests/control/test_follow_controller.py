@@ -1,5 +1,6 @@
 """The follow law (pure): references, bearing sign, blocked way, feed-forward, search, NaNs."""
 
+import dataclasses
 import itertools
 import math
 
@@ -500,24 +501,28 @@ def test_half_way_through_a_stop_she_has_only_the_rest_of_it(slowed_to):
     at p / T from s, ``s^2 T / (2 p)`` (``p`` decayed by one period). At the cap's speed the
     robot then stops exactly ``margin`` inside the reference behind her if she keeps
     braking at ``p / T``; the old rule (a fresh ``T`` from ``s``) gives her more room than
-    that and leaves the robot closer."""
-    pace, d, T = 1.2, 1.25, P.target_stop_time_s
+    that and leaves the robot closer. (At a reaction time of 0.27 s, where the cap binds
+    at d = 1.25 m for each of these speeds.)"""
+    keeps = dataclasses.replace(KEEPS, reaction_time_s=0.27)
+    fresh = dataclasses.replace(FRESH_T, reaction_time_s=0.27)
+    pace, d, T = 1.2, 1.25, keeps.target_stop_time_s
     memory = FollowMemory()
     for _ in range(10):
-        _, _, memory = step(d=d, forward=pace, speed=pace, memory=memory, params=KEEPS)
+        _, _, memory = step(d=d, forward=pace, speed=pace, memory=memory, params=keeps)
     v_on, _, after = step(d=d, forward=slowed_to, speed=slowed_to, memory=memory,
-                          params=KEEPS)
-    p = pace - KEEPS.pace_decay_mps2 * KEEPS.period_s
+                          params=keeps)
+    p = pace - keeps.pace_decay_mps2 * keeps.period_s
     assert after.target_pace_mps == pytest.approx(p)
-    room = d - 1.0 + P.braking_margin_m + slowed_to * T / 2 * (slowed_to / p)
-    np.testing.assert_allclose(v_on, min(braking_cap(room), slowed_to + KP_D * (d - 1.0 - E0_D)))
-    assert braking_cap(room) < slowed_to + KP_D * (d - 1.0 - E0_D)  # the cap binds
-    np.testing.assert_allclose(stop_gap(d, v_on, slowed_to, p / T), 1.0 - P.braking_margin_m,
-                               atol=2e-3)
+    room = d - 1.0 + keeps.braking_margin_m + slowed_to * T / 2 * (slowed_to / p)
+    pid = slowed_to + KP_D * (d - 1.0 - E0_D)
+    np.testing.assert_allclose(v_on, min(braking_cap(room, keeps), pid))
+    assert braking_cap(room, keeps) < pid  # the cap binds
+    np.testing.assert_allclose(stop_gap(d, v_on, slowed_to, p / T, keeps),
+                               1.0 - keeps.braking_margin_m, atol=2e-3)
     v_off, _, _ = step(d=d, forward=slowed_to, speed=slowed_to, memory=memory,
-                       params=FRESH_T)
+                       params=fresh)
     assert v_off > v_on
-    assert stop_gap(d, v_off, slowed_to, p / T) < 1.0 - P.braking_margin_m - 0.01
+    assert stop_gap(d, v_off, slowed_to, p / T, keeps) < 1.0 - keeps.braking_margin_m - 0.01
 
 
 def test_her_pace_follows_her_speed_up_at_once_down_at_the_decay_and_resets_unseen():

@@ -424,3 +424,61 @@ def test_state_round_trips_through_vectors():
                                    state.distance_bearing, state.bookkeeping())
     assert_same_state(back, state)
     np.testing.assert_array_equal(back.bookkeeping(), state.bookkeeping())
+
+
+# -- the reported velocity ---------------------------------------------------------------
+
+def brisk_stop(t):
+    """1.2 m/s along +x from (2, 0.2), braking at 1.2 m/s^2 from t = 3 s to a stand at 4 s."""
+    tb = min(max(t - 3.0, 0.0), 1.0)
+    return np.array([2.0 + 1.2 * min(t, 3.0) + 1.2 * tb - 0.6 * tb**2, 0.2])
+
+
+def stop_speed(t):
+    return 1.2 if t < 3.0 else max(0.0, 1.2 - 1.2 * (t - 3.0))
+
+
+def run_stop(manoeuvre_velocity, seed):
+    """The camera's rate (20 Hz) and the fitted noise, a follower 1.2 m behind: per step the
+    time, the reported state and the manoeuvring model's velocity."""
+    params = TrackerParams(period_s=0.05, manoeuvre_velocity=manoeuvre_velocity)
+    manager, rng = TrackManager(params), np.random.default_rng(seed)
+
+    def pose(t):
+        return np.array([brisk_stop(t)[0] - 1.2, 0.0, 0.0])
+
+    state, log = manager.initial_state(pose(0.0)), []
+    for k in range(120):
+        t = 0.05 * k
+        z = noisy_measurement(params, rng, brisk_stop(t), pose(t), t)
+        state, _ = manager.step(state, time_s=t, pose=pose(t), measurement=z)
+        log.append((t, state))
+    return log
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_manoeuvre_velocity_reports_a_stop_sooner_and_leaves_the_filter_alone(seed):
+    mixed, reported = run_stop(False, seed), run_stop(True, seed)
+    t = np.array([row[0] for row in mixed])
+    for (_, a), (_, b) in zip(mixed, reported, strict=True):
+        # The filter is the same to the bit: the position, the covariance, the models.
+        np.testing.assert_array_equal(a.mean[:2], b.mean[:2])
+        np.testing.assert_array_equal(a.covariance, b.covariance)
+        np.testing.assert_array_equal(a.model_means, b.model_means)
+        # Only the reported velocity differs: the manoeuvring model's.
+        np.testing.assert_array_equal(b.mean[2:], b.model_means[1][2:])
+    truth = np.array([stop_speed(x) for x in t])
+
+    def speed(log):
+        return np.array([np.hypot(*s.mean[2:]) for _, s in log])
+
+    braking = (t > 3.0) & (t <= 4.0)
+    late_mix = np.mean(speed(mixed)[braking] - truth[braking])
+    late_reported = np.mean(speed(reported)[braking] - truth[braking])
+    # At 20 Hz and ~1 cm of noise the mix hardly sees the stop as a manoeuvre: it is late
+    # by a walking model's lag (~0.1 s); the manoeuvring model is at most 80 % as late.
+    assert late_mix > 0.05
+    assert late_reported < 0.8 * late_mix
+    # Walking steadily both are unbiased (the reported speed is noisier, not slower).
+    walking = (t > 1.5) & (t < 3.0)
+    assert abs(np.mean(speed(reported)[walking] - 1.2)) < 0.03
