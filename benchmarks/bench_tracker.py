@@ -40,6 +40,12 @@ OCCLUSIONS_S = ((15.0, 17.0), (35.0, 37.5))
 N_SEEDS = 20
 
 
+def noisy_measurement(params, rng, range_m, bearing_rad, stamp_s):
+    """A detection of the true range and bearing with the tracker's own noise model."""
+    return [1.0, range_m + params.range_sigma(range_m) * rng.standard_normal(),
+            bearing_rad + params.bearing_sigma_rad * rng.standard_normal(), stamp_s]
+
+
 def walker_path(rng):
     """Positions at every step of a walk along random waypoints (turns up to 60 deg)."""
     speed = rng.uniform(1.0, 1.4)
@@ -72,8 +78,7 @@ def run_seed(seed, params):
             # The frame was taken at the previous step, from the previous pose.
             r, b = world_to_measurement(path[k - 1], prev_pose, params.camera_offset_m)
             if r < 5.0 and abs(b) < math.radians(30.0):
-                m = [1.0, r + params.range_sigma(r) * rng.standard_normal(),
-                     b + params.bearing_sigma_rad * rng.standard_normal(), t - DT]
+                m = noisy_measurement(params, rng, r, b, t - DT)
         state, _ = manager.step(state, time_s=t, pose=pose, measurement=m)
         errors.append(float(np.linalg.norm(state.mean[:2] - target)))
         occluded_flags.append(m[0] == 0.0)  # no frame this step: occluded, out of view, dropped
@@ -209,10 +214,8 @@ def stop_biases(manoeuvre_velocity):
         for k in range(len(t)):
             pose = (x[k] - 1.1, 0.0, 0.0)
             r, b = world_to_measurement((x[k], 0.2), pose, params.camera_offset_m)
-            r += params.range_sigma(r) * rng.standard_normal()
-            b += params.bearing_sigma_rad * rng.standard_normal()
             state, _ = manager.step(state, time_s=t[k], pose=pose,
-                                    measurement=[1.0, r, b, t[k]])
+                                    measurement=noisy_measurement(params, rng, r, b, t[k]))
             if t[k] < 1.0:
                 continue
             error = math.hypot(*state.mean[2:]) - v[k]

@@ -42,6 +42,8 @@ import numpy as np
 from follower.estimation import kalman
 
 MODELS = 2
+WALKING, MANOEUVRING = 0, 1
+"""The models' indices in ``means``, ``covs`` and ``probs``."""
 PROBABILITY_FLOOR = 1e-6
 """No model's probability drops below this (a model at 0 could never come back)."""
 

@@ -281,9 +281,10 @@ class TrackManager:
             else:
                 s.status = TrackStatus.COASTING
 
+        # Reported only: the models, the mix's position and covariance are untouched.
         if p.manoeuvre_velocity and self._imm() and s.status in (
                 TrackStatus.TRACKING, TrackStatus.COASTING):
-            s.mean[2:] = s.model_means[1][2:]  # reported only: the models are untouched
+            s.mean[2:] = s.model_means[imm.MANOEUVRING][2:]
         if s.status == TrackStatus.WAITING:
             s.distance_bearing = np.array([p.reference_distance_m, 0.0])
         else:
