@@ -67,7 +67,9 @@ and the raw returns behind the robot:
    plus ``obstacle_margin_m`` first touches any lidar return within ``obstacle_horizon_m``
    caps the speed like rule 1: the fastest of ``yield_speed_steps`` speeds from the command
    down to 0 with ``u <= sqrt(2 a (s - obstacle_stop_m)) - a t_r`` on its own arc. People
-   are returns too, but rule 1 keeps them much farther.
+   are returns too, but rule 1 keeps them much farther; a walker's returns count the room
+   rule 1 gives the walker, ``u^2 / (2 b_p)`` farther along (``obstacle_walker_credit``):
+   she walks on, a wall does not.
 
 The angular speed is never changed except that it is zeroed when the robot is stopped by
 rule 1 with someone inside its turning circle (the footprint radius plus

@@ -72,14 +72,15 @@ class SafetyParams:
             alice ahead (leader_robot 1.018 -> 1.040 m, and crowd variant 4 came within
             0.02 m of fay).
         obstacle_walker_credit: rule 5 gives a walker's returns the room rule 1 gives the
-            walker, ``u^2 / (2 b_p)`` for walking away along the heading at ``u`` (off: the
+            walker, ``u^2 / (2 b_p)`` for walking away along the heading at ``u`` (False: the
             arc check brakes for her ahead as for a wall, and caps a robot that rule 3
             would speed up away from someone closing in from behind; crowd variant 41).
-            Measured (session 15, 50 variants each, not adopted): crowd RMSE better in 23
-            runs, worse in 4 (mean -0.009 m, median 0.62 m the same), variant 41's
-            intrusion 1.15 -> 0.10 s but variant 49's 0 -> 0.65 s; person_stops variant 25
-            stops 0.842 m from her (0.857 m without: rule 5 braking for her back as for a
-            wall is part of what keeps the stop above 0.85 m); doorway the same.
+            On since session 18 (50 variants each, paired with its defaults): crowd
+            intrusion in 1 run of 50 instead of 3 (variants 13 and 41 clear, 49 0.75 s as
+            before; p95 0.11 -> 0 s), RMSE better in 23 runs, worse in 4; person_stops' closest
+            stop of all 0.854 -> 0.863 m; the park and the doorway the same (43 and 49 of 50
+            runs to the bit). Session 15, before the tracker's ``manoeuvre_velocity``, it had
+            stopped person_stops variant 25 0.842 m from her, and is why it stayed off then.
         corridor_at_stop: rule 1 judges who is in the corridor where each would stand if
             they stopped now at ``person_decel_mps2``, ``p + w |w| / (2 b_p)`` (``w`` their
             velocity over the ground; as measured now without a velocity): a crosser
@@ -114,7 +115,7 @@ class SafetyParams:
     obstacle_margin_m: float = 0.02
     obstacle_stop_m: float = 0.05
     returns_now: bool = True
-    obstacle_walker_credit: bool = False
+    obstacle_walker_credit: bool = True
     corridor_at_stop: bool = True
     yield_veer_rad: float = 0.0
     yield_veer_gain_mps: float = 0.1
