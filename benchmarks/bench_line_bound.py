@@ -1,0 +1,68 @@
+"""How much of the crowd's distance RMSE is the scene's: the hindsight bound of a follower on
+her line (:mod:`follower.evaluation.line_bound`) beside the follower's own RMSE.
+
+For each crowd variant the bound is computed at several clearances (the benchmark's
+intrusion distance, 0.45 m from the footprint to a passer-by's centre, plus a margin), and,
+with ``--sweep DIR`` (a ``follower sweep`` of the crowd), the sweep's RMSE of the same
+variant beside it: the median of both over the variants, and the median of the paired gap.
+A gap near 0 at the margin the safety layer keeps says the follower is as good as a
+clairvoyant one on her line; the RMSE target is then the scene's, not the follower's.
+
+Run: .venv/bin/python benchmarks/bench_line_bound.py [--variants N] [--sweep DIR]
+"""
+
+import argparse
+import csv
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from follower.evaluation.line_bound import LineBoundParams, line_bound
+from follower.scene import _footprint_radius_m, load_scene
+from follower.variation import draw_variant
+
+SCENE = Path(__file__).resolve().parent.parent / "scenes" / "crowd.yaml"
+MARGINS_M = (0.0, 0.05, 0.1, 0.2)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--variants", type=int, default=4)
+    parser.add_argument("--sweep", type=Path, default=None,
+                        help="a follower sweep folder of the crowd (its runs.csv)")
+    args = parser.parse_args()
+    actual = {}
+    if args.sweep is not None:
+        with open(args.sweep / "runs.csv") as f:
+            actual = {int(r["variant_seed"]): float(r["rmse_distance_m"])
+                      for r in csv.DictReader(f) if r["scene"] == "crowd"}
+    scene = load_scene(SCENE)
+    footprint = _footprint_radius_m()
+    start = time.perf_counter()
+    bounds = {m: [] for m in MARGINS_M}
+    for seed in range(args.variants):
+        variant = draw_variant(scene, seed)
+        for margin in MARGINS_M:
+            params = LineBoundParams(clearance_m=0.45 + margin)
+            bounds[margin].append(line_bound(variant, footprint, params).rmse_m)
+    seconds = (time.perf_counter() - start) / (args.variants * len(MARGINS_M))
+    print(f"crowd, variants 0-{args.variants - 1}: the hindsight RMSE bound of a follower on "
+          f"her line ({seconds:.1f} s a bound)")
+    print("  margin [m]  median bound [m]  p95 bound [m]" + (
+        "  median sweep [m]  median gap [m]" if actual else ""))
+    for margin in MARGINS_M:
+        b = np.array(bounds[margin])
+        row = f"  {margin:10.2f}  {np.median(b):16.3f}  {np.percentile(b, 95):13.3f}"
+        paired = [(actual[s], b[s]) for s in range(args.variants) if s in actual]
+        if paired:
+            a, c = np.array(paired).T
+            finite = np.isfinite(c)
+            gap = np.median(a[finite] - c[finite]) if np.any(finite) else math.nan
+            row += f"  {np.median(a):16.3f}  {gap:14.3f}"
+        print(row)
+
+
+if __name__ == "__main__":
+    main()
