@@ -2,7 +2,10 @@
 her line (:mod:`follower.evaluation.line_bound`) beside the follower's own RMSE.
 
 For each crowd variant the bound is computed at several clearances (the benchmark's
-intrusion distance, 0.45 m from the footprint to a passer-by's centre, plus a margin), and,
+intrusion distance, 0.45 m from the footprint to a passer-by's centre, plus a margin), with
+and without the robot always able to stop short of her should she stop at 3 m/s^2 (the
+follow law's braking cap in company; a bound with it is one for a follower that also keeps
+person_stops' distance, without it one that knows she will not stop), and,
 with ``--sweep DIR`` (a ``follower sweep`` of the crowd), the sweep's RMSE of the same
 variant beside it: the median of both over the variants, and the median of the paired gap.
 A gap near 0 at the margin the safety layer keeps says the follower is as good as a
@@ -24,7 +27,8 @@ from follower.scene import _footprint_radius_m, load_scene
 from follower.variation import draw_variant
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "crowd.yaml"
-MARGINS_M = (0.0, 0.05, 0.1, 0.2)
+CASES = ((0.0, 0.0), (0.1, 0.0), (0.2, 0.0), (0.0, 3.0), (0.1, 3.0))
+"""(margin [m], her hardest stop [m/s^2], 0: the robot need not be able to stop short)."""
 
 
 def main() -> None:
@@ -41,20 +45,21 @@ def main() -> None:
     scene = load_scene(SCENE)
     footprint = _footprint_radius_m()
     start = time.perf_counter()
-    bounds = {m: [] for m in MARGINS_M}
+    bounds = {case: [] for case in CASES}
     for seed in range(args.variants):
         variant = draw_variant(scene, seed)
-        for margin in MARGINS_M:
-            params = LineBoundParams(clearance_m=0.45 + margin)
-            bounds[margin].append(line_bound(variant, footprint, params).rmse_m)
-    seconds = (time.perf_counter() - start) / (args.variants * len(MARGINS_M))
+        for margin, stop in CASES:
+            params = LineBoundParams(clearance_m=0.45 + margin, target_stop_decel_mps2=stop)
+            bounds[margin, stop].append(line_bound(variant, footprint, params).rmse_m)
+    seconds = (time.perf_counter() - start) / (args.variants * len(CASES))
     print(f"crowd, variants 0-{args.variants - 1}: the hindsight RMSE bound of a follower on "
           f"her line ({seconds:.1f} s a bound)")
-    print("  margin [m]  median bound [m]  p95 bound [m]" + (
+    print("  margin [m]  her stop [m/s^2]  median bound [m]  p95 bound [m]" + (
         "  median sweep [m]  median gap [m]" if actual else ""))
-    for margin in MARGINS_M:
-        b = np.array(bounds[margin])
-        row = f"  {margin:10.2f}  {np.median(b):16.3f}  {np.percentile(b, 95):13.3f}"
+    for margin, stop in CASES:
+        b = np.array(bounds[margin, stop])
+        row = f"  {margin:10.2f}  {stop if stop else 'none':>16}  {np.median(b):16.3f}" \
+            f"  {np.percentile(b, 95):13.3f}"
         paired = [(actual[s], b[s]) for s in range(args.variants) if s in actual]
         if paired:
             a, c = np.array(paired).T

@@ -7,9 +7,10 @@ RMSE is the scene's, and how much the follower's? For a follower that keeps to h
 this module answers with a bound. The robot moves along her path (the straight line from
 its start to her first waypoint, then her waypoints), at ``|a| <= max_accel_mps2`` and a
 speed in ``[-max_reverse_mps, max_speed_mps]``. It never comes nearer her marker than
-``min_target_distance_m`` (or than it starts, if nearer), and never within
-``clearance_m`` of anyone else's centre from its footprint (the benchmark's intrusion,
-0.45 m, plus a margin). Knowing every walker's future, dynamic programming over (arc
+``min_target_distance_m`` (or than it starts, if nearer), can always stop short of that
+should she stop hard (``target_stop_decel_mps2``), and never comes within ``clearance_m``
+of anyone else's centre from its footprint (the benchmark's intrusion, 0.45 m, plus a
+margin). Knowing every walker's future, dynamic programming over (arc
 position, speed) on a grid (``dt_s``, ``dv_mps``; arc cells of ``dv_mps dt_s / 2``, so
 that every step moves a whole number of them) finds the motion of least
 ``sum (d - d_ref)^2``, with ``d`` the distance from the base to her marker, sampled every
@@ -43,6 +44,11 @@ class LineBoundParams:
             (0.45: the benchmark's ``other_person_intrusion_s`` threshold).
         max_accel_mps2: the drive's acceleration and braking limit [m/s^2].
         max_speed_mps, max_reverse_mps: the speed range [m/s].
+        target_stop_decel_mps2: the robot can always stop (at ``max_accel_mps2``) short of
+            ``min_target_distance_m`` from her should she stop this hard now, taking
+            ``u^2 / (2 b)`` at her speed ``u`` (the follow law's braking cap in company,
+            without its reaction time: no follower that keeps person_stops' distance goes
+            faster) [m/s^2]; 0: no such limit.
         dt_s, dv_mps: the grid's time step and speed cell.
         accel_steps: accelerations tried each step, evenly from -max to +max (odd, so 0 is
             one); neighbours must be a whole number of speed cells apart after ``dt_s``.
@@ -54,6 +60,7 @@ class LineBoundParams:
     max_accel_mps2: float = 1.5
     max_speed_mps: float = 2.5
     max_reverse_mps: float = 0.4
+    target_stop_decel_mps2: float = 3.0
     dt_s: float = 0.1
     dv_mps: float = 0.05
     accel_steps: int = 7
@@ -119,7 +126,8 @@ def line_bound(scene, footprint_radius_m: float,
     d = np.hypot(P[None, :, 0] - marker[:, None, 0], P[None, :, 1] - marker[:, None, 1])
     stage = (d - p.reference_distance_m) ** 2
     start = int(np.argmin(np.abs(S)))
-    stage[d < min(p.min_target_distance_m, d[0, start] - 1e-9)] = np.inf
+    nearest = min(p.min_target_distance_m, d[0, start] - 1e-9)
+    stage[d < nearest] = np.inf
     for person in scene.passers_by:
         q = _positions(person.path, t)
         gap = np.hypot(P[None, :, 0] - q[:, None, 0], P[None, :, 1] - q[:, None, 1]) \
@@ -134,7 +142,18 @@ def line_bound(scene, footprint_radius_m: float,
         i2 = np.arange(ns)[:, None] + np.rint((V + v2) / 2.0 * p.dt_s / ds).astype(int)
         legal = legal[None, :] & (i2 >= 0) & (i2 < ns)
         moves.append((np.clip(i2, 0, ns - 1), np.broadcast_to(j2, (ns, nv)), legal))
+    her_speed = np.r_[0.0, np.hypot(*np.diff(her[:, :2], axis=0).T) / p.dt_s]
+    stopping = np.maximum(V, 0.0) ** 2 / (2.0 * p.max_accel_mps2)
+
+    def unstoppable(k: int) -> np.ndarray:
+        """(ns, nv): the cells from which the robot cannot stop short of her."""
+        if p.target_stop_decel_mps2 <= 0.0:
+            return np.zeros((ns, nv), dtype=bool)
+        room = d[k] - nearest + her_speed[k] ** 2 / (2.0 * p.target_stop_decel_mps2)
+        return (V[None, :] > 0.0) & (stopping[None, :] > room[:, None])
+
     cost = np.repeat(stage[-1][:, None], nv, axis=1)
+    cost[unstoppable(len(t) - 1)] = np.inf
     choice = np.zeros((len(t) - 1, ns, nv), dtype=np.int8)
     for k in range(len(t) - 2, -1, -1):
         best = np.full((ns, nv), np.inf)
@@ -144,6 +163,7 @@ def line_bound(scene, footprint_radius_m: float,
             best[better] = c[better]
             choice[k][better] = m
         cost = stage[k][:, None] + best
+        cost[unstoppable(k)] = np.inf
     i, j = start, int(np.argmin(np.abs(V)))
     total = float(cost[i, j])
     path_cells = [(i, j)]

@@ -113,3 +113,20 @@ def test_accelerations_off_the_speed_grid_are_refused():
         line_bound(scene(WALKING), FOOT, LineBoundParams(accel_steps=6))
     with pytest.raises(ValueError, match="accel_steps"):
         line_bound(scene(WALKING), FOOT, LineBoundParams(max_accel_mps2=1.4))
+
+
+def test_with_her_hardest_stop_the_robot_can_always_stop_short_of_her():
+    s = scene(WALKING, BEN)
+    free = line_bound(s, FOOT, LineBoundParams(target_stop_decel_mps2=0.0))
+    params = LineBoundParams(target_stop_decel_mps2=3.0)
+    safe = line_bound(s, FOOT, params)
+    assert safe.rmse_m >= free.rmse_m
+    her = position_at(*path_knots(s.target.path), safe.t_s)[:2].T
+    her_speed = np.r_[0.0, np.hypot(*np.diff(her, axis=0).T) / params.dt_s]
+    stopping = np.maximum(safe.v_mps, 0.0) ** 2 / (2.0 * params.max_accel_mps2)
+    room = safe.distance_m - params.min_target_distance_m + her_speed**2 / 6.0
+    assert np.all(stopping <= room + 1e-9)
+    # Without the limit, the fastest catch-up after ben breaks it somewhere.
+    free_stopping = np.maximum(free.v_mps, 0.0) ** 2 / (2.0 * params.max_accel_mps2)
+    assert np.any(free_stopping > free.distance_m - params.min_target_distance_m
+                  + her_speed**2 / 6.0 + 1e-9)
