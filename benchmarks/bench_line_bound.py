@@ -27,8 +27,10 @@ from follower.scene import _footprint_radius_m, load_scene
 from follower.variation import draw_variant
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "crowd.yaml"
-CASES = ((0.0, 0.0), (0.1, 0.0), (0.2, 0.0), (0.0, 3.0), (0.1, 3.0))
-"""(margin [m], her hardest stop [m/s^2], 0: the robot need not be able to stop short)."""
+CASES = ((0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.2, 0.0, 0.0), (0.0, 3.0, 0.0), (0.1, 3.0, 0.0),
+         (0.1, 3.0, 0.24))
+"""(margin [m], her hardest stop [m/s^2], 0: the robot need not be able to stop short; how
+late the robot sees her stop [s], 0.24: the follow law's ``reaction_time_s``)."""
 
 
 def main() -> None:
@@ -48,17 +50,19 @@ def main() -> None:
     bounds = {case: [] for case in CASES}
     for seed in range(args.variants):
         variant = draw_variant(scene, seed)
-        for margin, stop in CASES:
-            params = LineBoundParams(clearance_m=0.45 + margin, target_stop_decel_mps2=stop)
-            bounds[margin, stop].append(line_bound(variant, footprint, params).rmse_m)
+        for margin, stop, late in CASES:
+            params = LineBoundParams(clearance_m=0.45 + margin, target_stop_decel_mps2=stop,
+                                     target_reaction_s=late)
+            bounds[margin, stop, late].append(line_bound(variant, footprint, params).rmse_m)
     seconds = (time.perf_counter() - start) / (args.variants * len(CASES))
     print(f"crowd, variants 0-{args.variants - 1}: the hindsight RMSE bound of a follower on "
           f"her line ({seconds:.1f} s a bound)")
-    print("  margin [m]  her stop [m/s^2]  median bound [m]  p95 bound [m]" + (
+    print("  margin [m]  her stop [m/s^2]  seen late [s]  median bound [m]  p95 bound [m]" + (
         "  median sweep [m]  median gap [m]" if actual else ""))
-    for margin, stop in CASES:
-        b = np.array(bounds[margin, stop])
-        row = f"  {margin:10.2f}  {stop if stop else 'none':>16}  {np.median(b):16.3f}" \
+    for margin, stop, late in CASES:
+        b = np.array(bounds[margin, stop, late])
+        row = f"  {margin:10.2f}  {stop if stop else 'none':>16}  {late:13.2f}" \
+            f"  {np.median(b):16.3f}" \
             f"  {np.percentile(b, 95):13.3f}"
         paired = [(actual[s], b[s]) for s in range(args.variants) if s in actual]
         if paired:

@@ -8,18 +8,18 @@ this module answers with a bound. The robot moves along her path (the straight l
 its start to her first waypoint, then her waypoints), at ``|a| <= max_accel_mps2`` and a
 speed in ``[-max_reverse_mps, max_speed_mps]``. It never comes nearer her marker than
 ``min_target_distance_m`` (or than it starts, if nearer), can always stop short of that
-should she stop hard (``target_stop_decel_mps2``), and never comes within ``clearance_m``
-of anyone else's centre from its footprint (the benchmark's intrusion, 0.45 m, plus a
-margin). Knowing every walker's future, dynamic programming over (arc
-position, speed) on a grid (``dt_s``, ``dv_mps``; arc cells of ``dv_mps dt_s / 2``, so
-that every step moves a whole number of them) finds the motion of least
-``sum (d - d_ref)^2``, with ``d`` the distance from the base to her marker, sampled every
-``dt_s`` over the scene's duration.
+should she stop hard (``target_stop_decel_mps2``, seen ``target_reaction_s`` late), and
+never comes within ``clearance_m`` of anyone else's centre from its footprint (the
+benchmark's intrusion, 0.45 m, plus a margin). Knowing every walker's future, dynamic
+programming over (arc position, speed) on a grid (``dt_s``, ``dv_mps``; arc cells of
+``dv_mps dt_s / 2``, so that every step moves a whole number of them) finds the motion of
+least ``sum (d - d_ref)^2``, with ``d`` the distance from the base to her marker, sampled
+every ``dt_s`` over the scene's duration.
 
 No follower on her line, with that margin and those limits, has a smaller RMSE (up to the
 grid's speeds and accelerations, and the limits checked every ``dt_s``). It sees no noise
-and has no latency. A follower that leaves her line, steering round the crossers, may do
-better.
+and no latency (but, with ``target_reaction_s``, its own late view of her stop). A
+follower that leaves her line, steering round the crossers, may do better.
 """
 
 import math
@@ -49,6 +49,10 @@ class LineBoundParams:
             ``u^2 / (2 b)`` at her speed ``u`` (the follow law's braking cap in company,
             without its reaction time: no follower that keeps person_stops' distance goes
             faster) [m/s^2]; 0: no such limit.
+        target_reaction_s: with ``target_stop_decel_mps2``, the robot sees her stop this
+            late and only then brakes, needing ``u t_r + u^2 / (2 a)`` to stop (the follow
+            law's ``reaction_time_s``, 0.24 s: a follower that knows every passer-by's
+            future but sees her stop as late as ours does) [s]; 0: at once.
         dt_s, dv_mps: the grid's time step and speed cell.
         accel_steps: accelerations tried each step, evenly from -max to +max (odd, so 0 is
             one); neighbours must be a whole number of speed cells apart after ``dt_s``.
@@ -61,6 +65,7 @@ class LineBoundParams:
     max_speed_mps: float = 2.5
     max_reverse_mps: float = 0.4
     target_stop_decel_mps2: float = 3.0
+    target_reaction_s: float = 0.0
     dt_s: float = 0.1
     dv_mps: float = 0.05
     accel_steps: int = 7
@@ -143,7 +148,8 @@ def line_bound(scene, footprint_radius_m: float,
         legal = legal[None, :] & (i2 >= 0) & (i2 < ns)
         moves.append((np.clip(i2, 0, ns - 1), np.broadcast_to(j2, (ns, nv)), legal))
     her_speed = np.r_[0.0, np.hypot(*np.diff(her[:, :2], axis=0).T) / p.dt_s]
-    stopping = np.maximum(V, 0.0) ** 2 / (2.0 * p.max_accel_mps2)
+    stopping = np.maximum(V, 0.0) ** 2 / (2.0 * p.max_accel_mps2) \
+        + np.maximum(V, 0.0) * p.target_reaction_s
 
     def unstoppable(k: int) -> np.ndarray:
         """(ns, nv): the cells from which the robot cannot stop short of her."""

@@ -130,3 +130,16 @@ def test_with_her_hardest_stop_the_robot_can_always_stop_short_of_her():
     free_stopping = np.maximum(free.v_mps, 0.0) ** 2 / (2.0 * params.max_accel_mps2)
     assert np.any(free_stopping > free.distance_m - params.min_target_distance_m
                   + her_speed**2 / 6.0 + 1e-9)
+
+
+@pytest.mark.parametrize("reaction_s", [0.0, 0.24])
+def test_seeing_her_stop_late_keeps_the_robot_back_by_the_closed_form(reaction_s):
+    # Behind a steady 1 m/s walker the robot must be able to stop 0.85 m short of her
+    # should she stop at 3 m/s^2 now, seeing it reaction_s late and braking at 1.5 m/s^2:
+    # d - 0.85 + 1 / 6 >= reaction_s + 1 / 3, so it keeps 1.0167 m + reaction_s behind.
+    params = LineBoundParams(target_stop_decel_mps2=3.0, target_reaction_s=reaction_s)
+    bound = line_bound(scene(WALKING, duration_s=12.0), FOOT, params)
+    late = (bound.t_s > 4.0) & (bound.t_s < 9.0)  # caught up, before she stops at x = 10
+    steady = 0.85 - 1.0 / 6.0 + 1.0 / 3.0 + reaction_s
+    np.testing.assert_allclose(bound.distance_m[late], steady, atol=0.02)
+    assert np.all(bound.distance_m[late] >= steady - 0.005)
