@@ -72,8 +72,8 @@ class VfhParams:
         certainty_max: cap on a cell's certainty (returns counted per cell) [1].
         tau_low: lower hysteresis threshold on H_k (below: free) [1].
         tau_high: upper hysteresis threshold on H_k (above: blocked) [1].
-        s_max_sectors: s_max, valleys this wide are wide [sectors]. 6 (30 deg; thesis 90,
-            swung far round the park's table; 10, park RMSE 0.333 against 0.300 m: README).
+        s_max_sectors: s_max, valleys this wide are wide [sectors]. 6 (30 deg; thesis 90
+            swung far round the park's table; 10: park RMSE 0.333 against 0.300 m, docs/).
         mu1: cost weight of the distance to the target direction [1].
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
