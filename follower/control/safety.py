@@ -176,10 +176,9 @@ def safe_command(v_mps: float, omega_radps: float, *, people_B, returns_B,
                 omega_radps = 0.0
     if known:
         backing = -params.max_reverse_mps if rear_free() else 0.0
-        lead = int(np.flatnonzero(ahead)[np.argmin(gaps[ahead])]) if np.any(ahead) else None
         yielded = yield_speed(v_mps, people_B, velocities_B, footprint_radius_m, params,
                               current_speed_mps, max_speed_mps=rule_1_cap,
-                              min_speed_mps=backing, lead=lead)
+                              min_speed_mps=backing)
         if yielded < v_mps and rule == NONE and not np.any(
                 np.hypot(people_B[:, 0], people_B[:, 1])
                 <= footprint_radius_m + params.turn_clearance_m):

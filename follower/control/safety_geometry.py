@@ -5,8 +5,7 @@ geometry for :mod:`follower.control.safety`, all in the robot's frame B: x ahead
   the base.
 * :func:`closest_approach`, :func:`closest_gap`, :func:`meets`: the closest approach of a
   person walking straight and the robot driving straight on (closed form);
-  :func:`shortfall_s`, how deep and how long inside a clearance (sampled);
-  :func:`closest_approach_held`, the robot held behind the person it follows (sampled).
+  :func:`shortfall_s`, how deep and how long inside a clearance (sampled).
 * :func:`arc_contact_m`: how far the footprint goes along an arc before it touches a return.
 * :func:`since_scan_B`, :func:`returns_now_B`: a scan's points where they are now, the robot
   (and the walkers) having moved on since it was taken.
@@ -101,53 +100,22 @@ def closest_approach(person_B, velocity_B, speed_mps: float, horizon_s: float,
 
 def shortfall_s(person_B, velocity_B, speed_mps: float, horizon_s: float,
                 clearance_m: float, from_speed_mps: float | None = None,
-                decel_mps2: float = math.inf, step_s: float = 0.02,
-                lead: tuple[float, float] | None = None) -> float:
+                decel_mps2: float = math.inf, step_s: float = 0.02) -> float:
     """``integral over [0, horizon_s] of max(0, clearance_m - gap(tau)) d tau`` [m s]: how
     deep and how long the person is inside ``clearance_m`` of the base, both moving as in
-    :func:`closest_approach` (sampled every ``step_s``, trapezoidal; ``lead`` as in
-    :func:`closest_approach_held`). Two speeds that leave
+    :func:`closest_approach` (sampled every ``step_s``, trapezoidal). Two speeds that leave
     the same closest gap (someone already inside the clearance, whom no speed takes
     nearer) differ here: the one that opens the gap sooner has less."""
-    tau, gaps, _ = _sampled_gaps(person_B, velocity_B, speed_mps, horizon_s, from_speed_mps,
-                                 decel_mps2, step_s, lead)
-    short = np.maximum(clearance_m - gaps, 0.0)
-    return float(np.sum((short[1:] + short[:-1]) * np.diff(tau)) / 2.0) if len(tau) > 1 \
-        else 0.0
-
-
-def _sampled_gaps(person_B, velocity_B, speed_mps: float, horizon_s: float,
-                  from_speed_mps: float | None, decel_mps2: float, step_s: float,
-                  lead: tuple[float, float] | None):
-    """``(tau, gap, along)`` sampled every ``step_s`` over ``[0, horizon_s]``: the robot
-    changing speed as in :func:`closest_approach`, and with ``lead`` held behind it as in
-    :func:`closest_approach_held`."""
     p = np.asarray(person_B, dtype=float)
     w = np.asarray(velocity_B, dtype=float)
     tau = np.linspace(0.0, horizon_s, int(math.ceil(horizon_s / step_s)) + 1)
     braking = _speed_change_s(speed_mps, horizon_s, from_speed_mps, decel_mps2)
     x = speed_mps * tau if braking is None \
         else _travelled_m(tau, braking, speed_mps, from_speed_mps, decel_mps2)
-    if lead is not None:
-        x = np.minimum(x, np.maximum(lead[0] + max(lead[1], 0.0) * tau, 0.0))
-    rel_x = p[0] + w[0] * tau - x
-    return tau, np.hypot(rel_x, p[1] + w[1] * tau), rel_x
-
-
-def closest_approach_held(person_B, velocity_B, speed_mps: float, horizon_s: float,
-                          lead: tuple[float, float], from_speed_mps: float | None = None,
-                          decel_mps2: float = math.inf, step_s: float = 0.02
-                          ) -> tuple[float, float]:
-    """:func:`closest_approach` of a robot that cannot pass the person it follows:
-    ``lead = (room [m], speed [m/s])``, the robot is held ``room`` ahead of where it is now,
-    that point walking on at ``speed`` (its forward speed, >= 0), and never goes back:
-    its travel is ``min(x(tau), max(room + speed tau, 0))`` (sampled every ``step_s``). The
-    follow law slows the robot behind her, so a fast speed does not take it past someone
-    walking into its side or back as a speed held for the horizon would."""
-    _, gaps, along = _sampled_gaps(person_B, velocity_B, speed_mps, horizon_s, from_speed_mps,
-                                   decel_mps2, step_s, lead)
-    k = int(np.argmin(gaps))
-    return float(gaps[k]), float(along[k])
+    gaps = np.hypot(p[0] + w[0] * tau - x, p[1] + w[1] * tau)
+    short = np.maximum(clearance_m - gaps, 0.0)
+    return float(np.sum((short[1:] + short[:-1]) * np.diff(tau)) / 2.0) if len(tau) > 1 \
+        else 0.0
 
 
 def closest_gap(person_B, velocity_B, speed_mps: float, horizon_s: float,

@@ -50,12 +50,6 @@ class SafetyParams:
             variant 33: rule 3 sped up to pass in front of gus with 0.01 m to spare, where
             stopping left him 0.1 m less, and he walked into the robot's side). 0.15: no
             contact there; crowd, park and doorway, 10 variants each, the same.
-        yield_lead_m: rule 3 models the robot held this far (base to the body's surface)
-            behind the nearest person ahead in its corridor (whom it follows: the follow law
-            slows it there), that person walking on at their forward speed, instead of
-            driving on at each speed for the whole horizon [m] (0: off). A robot catching
-            up fast is then not taken to be past someone walking diagonally into its side
-            from behind (held-out crowd variant 92: fay).
         obstacle_horizon_m: rule 5 looks this far along the arc [m] (0: rule 5 off).
         obstacle_margin_m: rule 5's band is the footprint radius plus this [m].
         obstacle_stop_m: rule 5 stops this far along the arc before touching [m].
@@ -117,7 +111,6 @@ class SafetyParams:
     yield_speed_steps: int = 11
     yield_boost_mps: float = 0.6
     yield_front_margin_m: float = 0.15
-    yield_lead_m: float = 0.0
     obstacle_horizon_m: float = 2.0
     obstacle_margin_m: float = 0.02
     obstacle_stop_m: float = 0.05
@@ -136,8 +129,8 @@ class SafetyParams:
                      "max_reverse_mps", "rear_clearance_m", "give_way_approach_mps",
                      "turn_clearance_m", "yield_horizon_s", "yield_clearance_m",
                      "yield_min_speed_mps", "yield_range_m", "yield_boost_mps",
-                     "yield_front_margin_m", "yield_lead_m", "yield_veer_rad",
-                     "yield_veer_gain_mps", "yield_veer_margin_m", "yield_veer_time_s",
+                     "yield_front_margin_m", "yield_veer_rad", "yield_veer_gain_mps",
+                     "yield_veer_margin_m", "yield_veer_time_s",
                      "obstacle_horizon_m", "obstacle_margin_m", "obstacle_stop_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 100.0):

@@ -9,7 +9,6 @@ import numpy as np
 from follower.control.safety_geometry import (
     arc_contact_m,
     closest_approach,
-    closest_approach_held,
     closest_gap,
     shortfall_s,
 )
@@ -19,17 +18,16 @@ from follower.conventions import rotation_2d
 
 def yield_speed(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
                 params: SafetyParams, current_speed_mps: float | None = None,
-                max_speed_mps: float = math.inf, min_speed_mps: float = 0.0,
-                lead: int | None = None) -> float:
+                max_speed_mps: float = math.inf, min_speed_mps: float = 0.0) -> float:
     """The speed of :func:`yield_clear` (whether it avoids everyone or not)."""
     return yield_clear(v_mps, people_B, velocities_B, footprint_radius_m, params,
-                       current_speed_mps, max_speed_mps, min_speed_mps, lead)[0]
+                       current_speed_mps, max_speed_mps, min_speed_mps)[0]
 
 
 def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
                 params: SafetyParams, current_speed_mps: float | None = None,
-                max_speed_mps: float = math.inf, min_speed_mps: float = 0.0,
-                lead: int | None = None) -> tuple[float, bool]:
+                max_speed_mps: float = math.inf, min_speed_mps: float = 0.0
+                ) -> tuple[float, bool]:
     """``(speed, clear)``, clear if the speed meets nobody. Rule 3: the fastest speed in
     [0, v_mps] that meets nobody who walks (v_mps itself if nobody walks near or the
     command is not forward), reached from ``current_speed_mps`` (default: ``v_mps``) at
@@ -44,13 +42,7 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     but never less than a touch (the footprint radius): of two contacts the lighter; of
     speeds equal by that count, the one with the largest gap without the margin; of speeds
     equal by both (the gap now is every speed's closest), the one with the least
-    :func:`~follower.control.safety_geometry.shortfall_s` summed over the walkers.
-
-    With ``params.yield_lead_m`` > 0 and ``lead`` (the index of the nearest person ahead in
-    the corridor), the robot is modelled held ``yield_lead_m`` behind that person, who
-    walks on at their forward speed (:func:`~follower.control.safety_geometry.
-    closest_approach_held`), and that person is not checked: a speed faster than theirs
-    does not carry the robot past someone walking into its side or back."""
+    :func:`~follower.control.safety_geometry.shortfall_s` summed over the walkers."""
     if current_speed_mps is None or not math.isfinite(current_speed_mps):
         current_speed_mps = v_mps
     if v_mps <= 0.0 or params.yield_horizon_s <= 0.0:
@@ -60,11 +52,6 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     speed = np.hypot(velocities_B[:, 0], velocities_B[:, 1])
     gap = np.hypot(people_B[:, 0], people_B[:, 1])
     walking = (speed >= params.yield_min_speed_mps) & (gap <= params.yield_range_m)
-    held = None
-    if lead is not None and params.yield_lead_m > 0.0:
-        walking[lead] = False
-        held = (float(people_B[lead, 0]) - params.yield_lead_m,
-                float(np.nan_to_num(velocities_B[lead, 0])))
     if not np.any(walking):
         return v_mps, True
     clearance = footprint_radius_m + params.yield_clearance_m
@@ -75,10 +62,7 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
         for p, w in zip(people_B[walking], velocities_B[walking], strict=True):
             g, along = closest_approach(p, w, u, params.yield_horizon_s,
                                         from_speed_mps=current_speed_mps,
-                                        decel_mps2=params.brake_decel_mps2) \
-                if held is None else closest_approach_held(
-                    p, w, u, params.yield_horizon_s, held,
-                    from_speed_mps=current_speed_mps, decel_mps2=params.brake_decel_mps2)
+                                        decel_mps2=params.brake_decel_mps2)
             worst_raw = min(worst_raw, g)
             if along < 0.0:  # passing in front: the margin, down to a touch at worst
                 g -= min(params.yield_front_margin_m, max(g - footprint_radius_m, 0.0))
@@ -112,7 +96,7 @@ def yield_clear(v_mps: float, people_B, velocities_B, footprint_radius_m: float,
     def inside(u: float) -> float:
         return sum(shortfall_s(p, w, u, params.yield_horizon_s, clearance,
                                from_speed_mps=current_speed_mps,
-                               decel_mps2=params.brake_decel_mps2, lead=held)
+                               decel_mps2=params.brake_decel_mps2)
                    for p, w in zip(people_B[walking], velocities_B[walking], strict=True))
 
     return float(candidates[min(tied, key=lambda k: inside(float(candidates[k])))]), False
