@@ -1,7 +1,8 @@
 """The thesis's figures of one run (figs. 4.1-4.2, 5.3-5.6, 5.8), from a loaded run folder.
 
 The planner's (VFH+ and steering) are in :mod:`follower.analysis.planner_figures`, the
-shared pieces in :mod:`follower.analysis.figure_style`; both are re-exported here.
+safety layer's in :mod:`follower.analysis.safety_figures`, the shared pieces in
+:mod:`follower.analysis.figure_style`; all are re-exported here.
 
 Every function takes a :class:`~follower.analysis.run_data.RunData` and returns a
 ``matplotlib.figure.Figure`` (object API on an Agg canvas: no pyplot, no display; safe in
@@ -46,6 +47,12 @@ from follower.analysis.run_data import (
     loss_times,
     scene_to_world,
     world_frame,
+)
+from follower.analysis.safety_figures import (  # noqa: F401  (re-exported)
+    SAFETY_CHANNELS,
+    passer_by_gaps,
+    plot_safety,
+    rule_intervals,
 )
 from follower.conventions import TrackStatus
 from follower.evaluation.metrics import true_distance_bearing
@@ -352,11 +359,12 @@ RUN_FIGURES = {
     "odometry": plot_odometry,
     "vfh": lambda run: plot_vfh(run)[0],
     "steering": plot_steering,
+    "safety": plot_safety,
 }
 """File stem -> figure function of a run report (follow-only figures are skipped for a
 scripted drive: see :func:`run_figures`)."""
 
-FOLLOW_ONLY = ("estimate", "distance", "bearing", "vfh", "steering")
+FOLLOW_ONLY = ("estimate", "distance", "bearing", "vfh", "steering", "safety")
 
 
 def run_figures(run: RunData) -> dict[str, Figure]:
@@ -364,5 +372,6 @@ def run_figures(run: RunData) -> dict[str, Figure]:
     follows = all(name in run.recording for name in (
         "detector.measurement", "tracker.estimate", "tracker.status", "lidar.scan",
         "planner.steering", "target.marker.pose_true"))
+    has_safety = all(name in run.recording for name in SAFETY_CHANNELS)
     return {name: make(run) for name, make in RUN_FIGURES.items()
-            if follows or name not in FOLLOW_ONLY}
+            if (follows or name not in FOLLOW_ONLY) and (has_safety or name != "safety")}

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from follower.control.safety_params import BRAKING_CAP, OBSTACLE, YIELDING
 from follower.conventions import TrackStatus
 from follower.recording import Recording
 from follower.scene import MarkerPlacement, ObstacleSpec, PersonSpec, Scene
@@ -16,6 +17,7 @@ CAMERA_XYZ_B = [0.5, 0.1, 0.9]  # not the model's 0.12 m: the figures must read 
 LIDAR_XYZ_B, LIDAR_YAW_B = [-0.1, 0.05, 0.2], math.pi / 2
 LOST_FROM_S, LOST_TO_S = 2.0, 2.5  # tracker LOST (after coasting from 1.5 s)
 UNSEEN_FROM_S, UNSEEN_TO_S = 1.5, 2.5  # no detection
+YIELDING_S, BRAKING_S, OBSTACLE_FROM_S = (1.0, 1.5), (2.0, 2.25), 3.9  # safety rules acting
 
 
 def synthetic_recording() -> Recording:
@@ -52,6 +54,13 @@ def synthetic_recording() -> Recording:
             ("direction_rad", "free_way", "speed_factor"))
     rec.add("controller.command", t, np.c_[0.5 + 0 * t, 0.1 * np.cos(t)],
             ("v_mps", "omega_radps"))
+    rec.add("robot.command", t, np.c_[np.minimum(0.5, 0.3 * t), 0.1 * np.cos(t)],
+            ("v_mps", "omega_radps"))
+    rule = np.zeros(n)
+    rule[(t >= YIELDING_S[0]) & (t < YIELDING_S[1])] = YIELDING
+    rule[(t >= BRAKING_S[0]) & (t < BRAKING_S[1])] = BRAKING_CAP
+    rule[t >= OBSTACLE_FROM_S] = OBSTACLE
+    rec.add("safety.action", t, rule[:, None], ("rule",))
     clearance = 0.5 + np.abs(t - 1.0)
     rec.add("robot.clearance", t, np.c_[clearance, np.zeros(n)], ("min_distance_m", "in_contact"))
     ts = np.round(np.arange(0.0, 4.0 + 1e-9, 0.1), 10)
@@ -74,6 +83,7 @@ def synthetic_meta() -> dict:
 
 def synthetic_scene() -> Scene:
     scene = Scene(name="synthetic", target=PersonSpec(name="alice", marker=MarkerPlacement()),
+                  passers_by=[PersonSpec(name="bob")],
                   obstacles=[
         ObstacleSpec(name="crate", shape="box", size_m=[1.0, 0.4, 0.5], xy_m=[3.0, 2.0],
                      yaw_deg=30.0),
