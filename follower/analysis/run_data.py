@@ -12,6 +12,7 @@ states a mount or a frame of its own:
 """
 
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,7 +53,13 @@ def is_run_dir(path: str | Path) -> bool:
 
 
 def load_run(path: str | Path) -> RunData:
-    """Loads a run folder written by ``follower run --record``."""
+    """Loads a run folder written by ``follower run --record``.
+
+    A ``scene.yaml`` this version cannot read (written by another version, with a field
+    since removed or renamed) leaves ``scene`` None with a warning naming the file and the
+    field: the figures are drawn without the scene (no obstacles, the default planner and
+    lidar parameters), the recording being what they draw."""
+    from follower.errors import UserError
     from follower.scene import load_scene
 
     path = Path(path)
@@ -61,7 +68,12 @@ def load_run(path: str | Path) -> RunData:
     metrics_path = path / "metrics.json"
     metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
     scene_path = path / "scene.yaml"
-    scene = load_scene(scene_path) if scene_path.is_file() else None
+    scene = None
+    if scene_path.is_file():
+        try:
+            scene = load_scene(scene_path)
+        except UserError as error:
+            warnings.warn(f"{error}; drawing without the scene", stacklevel=2)
     return RunData(path=path, recording=recording, meta=meta, metrics=metrics, scene=scene)
 
 

@@ -96,3 +96,22 @@ def test_a_folder_that_is_no_report_source_exits_2_with_one_line(make, tmp_path,
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("follower report: error:")
     assert not (folder / "report").exists()
+
+
+def test_a_run_whose_scene_this_version_cannot_read_is_reported_without_it(park_run_dir,
+                                                                          tmp_path):
+    import shutil
+
+    from follower.analysis.run_data import load_run
+
+    old = tmp_path / "old_run"
+    shutil.copytree(park_run_dir, old, ignore=shutil.ignore_patterns("report"))
+    with open(old / "scene.yaml", "a") as f:
+        f.write("removed_field: 1\n")  # a field of another version
+    with pytest.warns(UserWarning, match=r"scene\.yaml.*removed_field"):
+        run = load_run(old)
+    assert run.scene is None and len(run.recording) > 0
+    with pytest.warns(UserWarning, match="removed_field"):
+        assert main(["report", str(old)]) == 0
+    assert (old / "report" / "paths.png").is_file()
+    assert (old / "report" / "safety.png").is_file()
