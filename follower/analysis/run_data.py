@@ -116,16 +116,16 @@ def distance_bearing_channel(recording: Recording) -> Channel | None:
     return None
 
 
-def status_intervals(status: Channel, value: int) -> list[tuple[float, float]]:
-    """``[(t_start, t_end)]`` over which the track status equals ``value`` (sample-held)."""
-    s = np.rint(status["status"]).astype(int) == int(value)
-    t = status.t
+def held_intervals(t, mask) -> list[tuple[float, float]]:
+    """``[(t_start, t_end)]`` of the runs of ``mask`` over the samples ``t``, each sample
+    held to the next one (the last to its own time)."""
+    mask = np.asarray(mask, dtype=bool)
     out = []
     k = 0
-    while k < len(s):
-        if s[k]:
+    while k < len(mask):
+        if mask[k]:
             j = k
-            while j + 1 < len(s) and s[j + 1]:
+            while j + 1 < len(mask) and mask[j + 1]:
                 j += 1
             end = t[j + 1] if j + 1 < len(t) else t[j]
             out.append((float(t[k]), float(end)))
@@ -133,6 +133,11 @@ def status_intervals(status: Channel, value: int) -> list[tuple[float, float]]:
         else:
             k += 1
     return out
+
+
+def status_intervals(status: Channel, value: int) -> list[tuple[float, float]]:
+    """``[(t_start, t_end)]`` over which the track status equals ``value`` (sample-held)."""
+    return held_intervals(status.t, np.rint(status["status"]).astype(int) == int(value))
 
 
 def loss_times(recording: Recording) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from follower.analysis.figure_style import new_figure, scene_title, shade_status
-from follower.analysis.run_data import RunData
+from follower.analysis.run_data import RunData, held_intervals
 from follower.control.safety_params import (
     BRAKING_CAP,
     GIVING_WAY,
@@ -21,7 +21,7 @@ from follower.control.safety_params import (
     REAR_BLOCKED,
     YIELDING,
 )
-from follower.evaluation.benchmark_metrics import INTRUSION_DISTANCE_M
+from follower.evaluation.benchmark_metrics import INTRUSION_DISTANCE_M, footprint_gaps
 
 SAFETY_CHANNELS = ("controller.command", "robot.command", "safety.action", "robot.pose_true")
 """The channels :func:`plot_safety` needs."""
@@ -42,16 +42,8 @@ def rule_intervals(run: RunData) -> dict[int, list[tuple[float, float]]]:
     (``safety.action``, sample-held to the next sample)."""
     action = run.recording["safety.action"]
     rule = np.rint(action["rule"]).astype(int)
-    t = action.t
-    out: dict[int, list[tuple[float, float]]] = {}
-    start = 0
-    for k in range(1, len(rule) + 1):
-        if k == len(rule) or rule[k] != rule[start]:
-            if int(rule[start]) in RULE_BANDS:
-                end = t[k] if k < len(t) else t[-1]
-                out.setdefault(int(rule[start]), []).append((float(t[start]), float(end)))
-            start = k
-    return out
+    spans = {r: held_intervals(action.t, rule == r) for r in RULE_BANDS}
+    return {r: s for r, s in spans.items() if s}
 
 
 def passer_by_names(run: RunData) -> list[str]:
@@ -73,15 +65,11 @@ def passer_by_names(run: RunData) -> list[str]:
 
 def passer_by_gaps(run: RunData) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """``(t, {name: gap})``: each passer-by's centre to the robot's footprint (a circle of
-    ``meta.json``'s ``footprint_radius_m`` about the base) [m], at the robot's samples."""
-    robot = run.recording["robot.pose_true"]
+    ``meta.json``'s ``footprint_radius_m`` about the base) [m], at the robot's samples
+    (:func:`~follower.evaluation.benchmark_metrics.footprint_gaps`)."""
     footprint = float(run.meta["robot"]["footprint_radius_m"])
-    gaps = {}
-    for name in passer_by_names(run):
-        person = run.recording[f"person.{name}.pose_true"].at(robot.t)
-        gaps[name] = np.hypot(person[:, 0] - robot["x_m"], person[:, 1] - robot["y_m"]) \
-            - footprint
-    return robot.t, gaps
+    return run.recording["robot.pose_true"].t, footprint_gaps(
+        run.recording, passer_by_names(run), footprint)
 
 
 def plot_safety(run: RunData) -> Figure:

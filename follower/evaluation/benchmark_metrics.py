@@ -85,6 +85,20 @@ def identity_switches(recording: Recording, other_people: list[str]) -> int:
     return int(sum(np.sum(durations[a:b]) > SWITCH_MIN_S for a, b in runs_of(wrong)))
 
 
+def footprint_gaps(recording: Recording, people, footprint_radius_m: float
+                   ) -> dict[str, np.ndarray]:
+    """``{name: gap}``: each person's centre (channel ``person.<name>.pose_true``) to the
+    robot's footprint, a circle of ``footprint_radius_m`` about the base [m], at the
+    samples of ``robot.pose_true`` (what ``other_person_intrusion_s`` thresholds)."""
+    robot = recording["robot.pose_true"]
+    gaps = {}
+    for name in people:
+        person = recording[f"person.{name}.pose_true"].at(robot.t)
+        gaps[name] = np.hypot(person[:, 0] - robot["x_m"], person[:, 1] - robot["y_m"]) \
+            - footprint_radius_m
+    return gaps
+
+
 def benchmark_metrics(recording: Recording, *, other_people: list[str],
                       footprint_radius_m: float, collisions: int | None) -> dict:
     """The :data:`BENCHMARK_KEYS` of a run (``None`` where the run has no target).
@@ -101,10 +115,8 @@ def benchmark_metrics(recording: Recording, *, other_people: list[str],
     out["path_length_m"] = float(np.sum(np.linalg.norm(steps, axis=1)))
     durations = _sample_durations(robot.t)
     near = np.zeros(len(robot.t), dtype=bool)
-    for name in other_people:
-        person = recording[f"person.{name}.pose_true"].at(robot.t)
-        gap = np.hypot(person[:, 0] - robot["x_m"], person[:, 1] - robot["y_m"])
-        near |= gap - footprint_radius_m < INTRUSION_DISTANCE_M
+    for gap in footprint_gaps(recording, other_people, footprint_radius_m).values():
+        near |= gap < INTRUSION_DISTANCE_M
     out["other_person_intrusion_s"] = float(np.sum(durations[near]))
     if "tracker.status" in recording:
         status = recording["tracker.status"]
