@@ -78,6 +78,20 @@ class VfhParams:
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
         target_exclusion_radius_m: returns this close to the target estimate are removed [m].
+            0.4, ``robot_radius_m + safety_distance_m``: every return on her body (0.2 m
+            radius) lies within 0.39 m of the marker on her back wherever it can be read
+            from (up to 60 deg off facing the robot), and what is left outside the circle
+            leaves no gap the way's corridor fits through. At 0.5 the park's table face she
+            walks into was cleared round her until she was 0.3 m inside it: the way stayed
+            "free", the robot drove at the table until it was 0.5 m from it, the
+            enlargement then blocked half the circle, and it swung 110 deg away from her
+            (held-out variant 87: 2.4 m behind her). Park, held-out variants 50-99 (paired
+            with 0.5): mean distance 1.11 -> 1.08 m (39 better, 11 worse), RMSE 0.30 ->
+            0.22 m (42 / 8), but mean bearing -0.0062 -> -0.0085 rad and mean abs bearing
+            0.023 -> 0.028 rad (it goes round more things, seeing her to one side); the
+            other scenes' medians the same (docs/experiments.md). 0.35 (variants 0-19):
+            the same distance; below the corridor's 0.4 a wall just behind her blocks the
+            way to her.
         crossing_exclusion_radius_m: returns this close to a person crossing the robot's way
             are removed too (:mod:`follower.planning.crossing`; 0: plan round them) [m].
         crossing_speed_mps: a person moving this fast across the line of sight crosses [m/s].
@@ -98,7 +112,7 @@ class VfhParams:
     mu1: float = 5.0
     mu2: float = 2.0
     mu3: float = 2.0
-    target_exclusion_radius_m: float = 0.5
+    target_exclusion_radius_m: float = 0.4
     crossing_exclusion_radius_m: float = 0.4
     crossing_speed_mps: float = 0.4
     min_speed_factor: float = 1.0

@@ -226,6 +226,43 @@ def test_target_exclusion_keeps_the_person_off_the_map():
     np.testing.assert_allclose(kept, [[1.2, 1.3]])
 
 
+@pytest.mark.parametrize("behind_m", [0.05, 0.1, 0.2, 0.3])
+def test_a_face_she_walks_into_still_blocks_the_way(behind_m):
+    """She walks into a table's face (the park's people walk through furniture), her
+    estimate ``behind_m`` beyond it. The exclusion must not clear a gap in the face the
+    robot could drive into: at the default radius, the robot's own corridor
+    (``r_rob + d_safety``) no longer fits between what is left, the way is blocked and the
+    planner goes round the face's near end (y = -0.6 m). The old 0.5 m cleared a gap the
+    way fitted through for all of these, and the robot drove at the park's table until it
+    was 0.5 m from it (held-out variant 87), then swung 110 deg away from her."""
+    ys = np.arange(-0.6, 1.2 + 1e-9, 0.02)
+    face = np.stack([np.full_like(ys, 1.5), ys], axis=1)
+    target = np.array([1.5 + behind_m, 0.0])
+    params = VfhParams()
+    assert params.target_exclusion_radius_m <= params.enlargement_radius_m
+    res = vfh_step(face, target, params)
+    assert not res.free_way
+    assert 1.5 * math.tan(res.direction_rad) < -0.6 - params.robot_radius_m
+    old = vfh_step(face, target, dataclasses.replace(params, target_exclusion_radius_m=0.5))
+    assert old.free_way
+
+
+@pytest.mark.parametrize("facing_deg", [0.0, 30.0, 60.0, -60.0])
+def test_her_own_body_is_cleared_while_her_marker_can_be_seen(facing_deg):
+    """Her body (the scenes' 0.2 m radius) seen from wherever her back-worn marker can be
+    read (up to 60 deg off facing the robot): every return on it lies within the default
+    radius of the marker, so she never blocks the way to herself."""
+    radius, centre = 0.2, np.array([2.0, 0.0])
+    phi = np.radians(facing_deg)
+    # Her back (the marker) points at the robot turned by facing_deg.
+    marker = centre + radius * np.array([-math.cos(phi), math.sin(phi)])
+    angles = np.linspace(0.0, 2.0 * math.pi, 720, endpoint=False)
+    ring = centre + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    visible = ring[(ring - centre) @ (-centre / np.linalg.norm(centre)) > 0.0]
+    res = vfh_step(visible, marker, VfhParams())
+    assert res.removed_points_B.shape[0] == visible.shape[0] and res.free_way
+
+
 def test_direct_way_corridor():
     target = np.array([3.0, 0.0])
     assert direct_way_is_free(np.array([[1.5, 0.41], [3.5, 0.0], [-0.5, 0.0]]), target, 0.4)
