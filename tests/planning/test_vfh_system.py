@@ -222,9 +222,10 @@ def test_wired_after_a_lidar_in_a_simulation_uses_the_fresh_scan():
 def test_only_a_live_track_clears_the_returns_round_its_estimate(status, cleared):
     """The estimate (the marker on her back) stands 0.2 m in front of a wall 1.5 m ahead,
     she against it (her body's returns would be there): while she is tracked the returns
-    within target_exclusion_radius_m of it are hers, and the way to her is free; a lost estimate (where she was) or the WAITING placeholder clears
-    nothing, and the wall is in the way (the blind-wall fault test: the search drove into
-    the wall by her last estimate)."""
+    within target_exclusion_radius_m of it are hers, and the way to her is free; a lost
+    estimate (where she was) or the WAITING placeholder clears nothing, and the wall is in
+    the way (the blind-wall fault test: the search drove into the wall by her last
+    estimate)."""
     dut, context = make(VfhParams())
     pose_W = np.array([0.0, 0.0, 0.0])
     fix(dut, context, wall_gap_scan(pose_W, gap=(2.0, 3.0)), [1.25, -0.5], pose_W)
