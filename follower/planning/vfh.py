@@ -78,20 +78,11 @@ class VfhParams:
         mu2: cost weight of the distance to the current heading [1].
         mu3: cost weight of the distance to the previous choice [1]; mu1 > mu2 + mu3.
         target_exclusion_radius_m: returns this close to the target estimate are removed [m].
-            0.4, ``robot_radius_m + safety_distance_m``: every return on her body (0.2 m
-            radius) lies within 0.39 m of the marker on her back wherever it can be read
-            from (up to 60 deg off facing the robot), and what is left outside the circle
-            leaves no gap the way's corridor fits through. At 0.5 the park's table face she
-            walks into was cleared round her until she was 0.3 m inside it: the way stayed
-            "free", the robot drove at the table until it was 0.5 m from it, the
-            enlargement then blocked half the circle, and it swung 110 deg away from her
-            (held-out variant 87: 2.4 m behind her). Park, held-out variants 50-99 (paired
-            with 0.5): mean distance 1.11 -> 1.08 m (39 better, 11 worse), RMSE 0.30 ->
-            0.22 m (42 / 8), but mean bearing -0.0062 -> -0.0085 rad and mean abs bearing
-            0.023 -> 0.028 rad (it goes round more things, seeing her to one side); the
-            other scenes' medians the same (docs/experiments.md). 0.35 (variants 0-19):
-            the same distance; below the corridor's 0.4 a wall just behind her blocks the
-            way to her.
+            0.4 (``robot_radius_m + safety_distance_m``): a 0.2 m body's returns all lie
+            within 0.39 m of a back-worn marker that can be read, and nothing left outside
+            the circle leaves a gap the way's corridor fits through (0.5 cleared one in the
+            park's table face she walks into; park, held-out: 1.11 -> 1.08 m, mean bearing
+            -0.0062 -> -0.0085 rad; docs/experiments.md, session 22).
         crossing_exclusion_radius_m: returns this close to a person crossing the robot's way
             are removed too (:mod:`follower.planning.crossing`; 0: plan round them) [m].
         crossing_speed_mps: a person moving this fast across the line of sight crosses [m/s].
@@ -124,17 +115,14 @@ class VfhParams:
         per map radius (a 401 x 401 grid), ``sector_deg`` [1, 120] dividing 360,
         ``robot_radius_m`` [0.01, 2], ``safety_distance_m`` and the exclusion radii [0, 5],
         ``crossing_speed_mps`` [0, 10], ``magnitude_a`` [1, 1000], ``certainty_max`` 1-100,
-        ``tau_low`` [1e-3, 1e6],
-        ``tau_high`` [tau_low, 1e6], ``s_max_sectors`` 1-number of sectors, ``mu1``,
-        ``mu2``, ``mu3`` [0, 1000] with mu1 > mu2 + mu3, ``min_speed_factor`` [0, 1].
+        ``tau_low`` [1e-3, 1e6], ``tau_high`` [tau_low, 1e6], ``s_max_sectors`` 1-number of
+        sectors, ``mu1..3`` [0, 1000] with mu1 > mu2 + mu3, ``min_speed_factor`` [0, 1].
         """
         from follower.ranges import Range, check_ranges
 
         check_ranges(self, "VfhParams", {
-            "map_radius_m": Range(0.1, 20.0),
-            "cell_size_m": Range(0.01, 1.0),
-            "sector_deg": Range(1.0, 120.0),
-            "robot_radius_m": Range(0.01, 2.0),
+            "map_radius_m": Range(0.1, 20.0), "cell_size_m": Range(0.01, 1.0),
+            "sector_deg": Range(1.0, 120.0), "robot_radius_m": Range(0.01, 2.0),
             "safety_distance_m": Range(0.0, 5.0),
             "target_exclusion_radius_m": Range(0.0, 5.0),
             "crossing_exclusion_radius_m": Range(0.0, 5.0),
@@ -144,9 +132,7 @@ class VfhParams:
             "tau_low": Range(1e-3, 1e6),
             "tau_high": Range(0.0, 1e6, open_low=True),
             "s_max_sectors": Range(1, 360, integer=True),
-            "mu1": Range(0.0, 1000.0),
-            "mu2": Range(0.0, 1000.0),
-            "mu3": Range(0.0, 1000.0),
+            "mu1": Range(0.0, 1000.0), "mu2": Range(0.0, 1000.0), "mu3": Range(0.0, 1000.0),
             "min_speed_factor": Range(0.0, 1.0),
         })
         if self.map_radius_m / self.cell_size_m > 200.0:
