@@ -159,7 +159,8 @@ def build_follower_stack(scene: Scene, geometry: RobotGeometry, lidar: LidarPara
     motion = builder.AddNamedSystem("people_motion", PeopleMotion(
         lidar, scene.follow.lidar_people.motion_window_s, offset_s=params.planner_offset_s,
         carry=scene.follow.lidar_people.motion_carry,
-        pairing=scene.follow.lidar_people.motion_pairing))
+        pairing=scene.follow.lidar_people.motion_pairing,
+        point=scene.follow.lidar_people.motion_point, sensor_xy_m=people_mount[:2]))
     builder.Connect(people.GetOutputPort("people"), motion.GetInputPort("people"))
     builder.ExportInput(motion.GetInputPort("scan_time"), "scan_time")
     builder.Connect(pose, motion.GetInputPort("pose_estimate"))

@@ -40,6 +40,9 @@ CANDIDATE_FIELDS = 3  # x_m, y_m, width_m (in B)
 PEOPLE_SIZE = 1 + MAX_CANDIDATES * CANDIDATE_FIELDS
 
 
+MOTION_POINTS = ("surface", "centre")
+"""Which point of a candidate its velocity is measured on (``LidarPeopleParams.motion_point``)."""
+
 PAIRINGS = ("predicted", "nearest")
 """How a candidate is paired with an earlier scan's
 (:func:`follower.perception.people_motion.pairs`; ``LidarPeopleParams.motion_pairing``)."""
@@ -70,6 +73,13 @@ class LidarPeopleParams:
             (:func:`~follower.perception.people_motion.pairs`): "predicted" (one to one,
             the earlier ones moved on along their velocities: two walkers who cross stay
             themselves) or "nearest" (sessions 5-11: the nearest earlier one, whoever).
+        motion_point: which point of a candidate its velocity is measured on: "centre"
+            (the surface point moved half the width along the beam) or "surface" (sessions
+            5-22). A surface point slides round a body the robot drives past, at ``R v / D``
+            for a body of radius ``R`` at ``D`` from the sensor passed at ``v``: park variant
+            4's pillar (0.25 m, 0.8 m away, at 1.1 m/s) read 0.3 m/s, a walker to rule 3,
+            which sped the robot into her stop (0.71 m); its centre read 0.03-0.1 m/s.
+            The candidates' positions are their surface points either way.
     """
 
     cluster_gap_m: float = 0.12
@@ -81,6 +91,7 @@ class LidarPeopleParams:
     motion_window_s: float = 0.3
     motion_carry: bool = True
     motion_pairing: str = "predicted"
+    motion_point: str = "surface"
 
     def validate(self) -> None:
         """Raises ValueError naming the field; ranges: the gap, widths and concavity in
@@ -89,6 +100,9 @@ class LidarPeopleParams:
         if self.motion_pairing not in PAIRINGS:
             raise ValueError(f"LidarPeopleParams.motion_pairing must be one of {PAIRINGS}, "
                              f"got {self.motion_pairing!r}")
+        if self.motion_point not in MOTION_POINTS:
+            raise ValueError(f"LidarPeopleParams.motion_point must be one of {MOTION_POINTS}, "
+                             f"got {self.motion_point!r}")
         if not (math.isfinite(self.motion_window_s) and 0.01 <= self.motion_window_s <= 10.0):
             raise ValueError(f"LidarPeopleParams.motion_window_s must be in [0.01, 10], got "
                              f"{self.motion_window_s}")
@@ -181,14 +195,21 @@ def detect_people(ranges, angles, max_range_m: float, params: LidarPeopleParams,
         behind = float(np.dot(middle - 0.5 * (p[0] + p[-1]), normal))
         if behind > params.max_concavity_m:
             continue
-        ray = middle - sensor
-        ray /= max(float(np.hypot(*ray)), 1e-9)
-        centre = middle + 0.5 * width * ray
+        centre = centres_B(middle, width, sensor)[0]
         found.append(PersonCandidate(surface_xy_m=(float(middle[0]), float(middle[1])),
                                      centre_xy_m=(float(centre[0]), float(centre[1])),
                                      width_m=width, points=int(len(idx))))
     found.sort(key=lambda c: math.hypot(*c.surface_xy_m))
     return found
+
+
+def centres_B(surface_B, widths_m, sensor_xy_m=(0.0, 0.0)) -> np.ndarray:
+    """(N, 2) centres of candidates from their surface points (N, 2) and widths (N,): each
+    surface point moved half its width further along the beam from the sensor (step 4)."""
+    surface = np.asarray(surface_B, dtype=float).reshape(-1, 2)
+    ray = surface - np.asarray(sensor_xy_m, dtype=float)
+    ray /= np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 1e-9)[:, None]
+    return surface + 0.5 * np.asarray(widths_m, dtype=float).reshape(-1, 1) * ray
 
 
 def pack_rows(rows, fields: int) -> np.ndarray:

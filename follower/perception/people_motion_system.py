@@ -5,7 +5,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from follower.conventions import POSE_SIZE, rotation_2d
 from follower.perception import people_motion
-from follower.perception.lidar_people import PEOPLE_SIZE, unpack
+from follower.perception.lidar_people import MOTION_POINTS, PEOPLE_SIZE, centres_B, unpack
 from follower.sensors.lidar import LidarParams
 
 
@@ -53,10 +53,17 @@ class PeopleMotion(LeafSystem):
             it pairs with itself there (:func:`~follower.perception.people_motion.motion`).
         pairing: how candidates pair with an earlier scan's, one of
             :data:`~follower.perception.people_motion.PAIRINGS`.
+        point: the point of each candidate the snapshots hold and its velocity is
+            measured on, one of :data:`~follower.perception.lidar_people.MOTION_POINTS`:
+            "surface", or "centre" (:func:`~follower.perception.lidar_people.centres_B`,
+            seen from ``sensor_xy_m``; a surface point slides round a body the robot
+            drives past, ``LidarPeopleParams.motion_point``).
+        sensor_xy_m: the lidar's position in B [m] (the centres' beams).
     """
 
     def __init__(self, lidar: LidarParams, window_s: float = 0.3, offset_s: float = 0.0,
-                 carry: bool = False, pairing: str = "predicted"):
+                 carry: bool = False, pairing: str = "predicted", point: str = "surface",
+                 sensor_xy_m=(0.0, 0.0)):
         super().__init__()
         if not (np.isfinite(window_s) and window_s > 0.0):
             raise ValueError(f"PeopleMotion: window_s must be > 0, got {window_s}")
@@ -67,6 +74,11 @@ class PeopleMotion(LeafSystem):
             raise ValueError(f"PeopleMotion: pairing must be one of {people_motion.PAIRINGS}, "
                              f"got {pairing!r}")
         self._pairing = pairing
+        if point not in MOTION_POINTS:
+            raise ValueError(f"PeopleMotion: point must be one of {MOTION_POINTS}, got "
+                             f"{point!r}")
+        self._centres = point == "centre"
+        self._sensor = np.asarray(sensor_xy_m, dtype=float).reshape(2)
         self._people_input = self.DeclareVectorInputPort("people", BasicVector(PEOPLE_SIZE))
         self._scan_time_input = self.DeclareVectorInputPort("scan_time", BasicVector(1))
         self._pose_estimate_input = self.DeclareVectorInputPort("pose_estimate",
@@ -90,8 +102,12 @@ class PeopleMotion(LeafSystem):
             return np.asarray(latched[1:], dtype=float)
         return np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
 
-    def _people_W(self, context, pose) -> np.ndarray:
-        people_B = unpack(self._people_input.Eval(context))[:, :2]
+    def _people_W(self, context, pose, centres: bool = False) -> np.ndarray:
+        """The candidates' surface points in W, or (``centres``) the points their
+        velocities are measured on."""
+        people = unpack(self._people_input.Eval(context))
+        people_B = centres_B(people[:, :2], people[:, 2], self._sensor) \
+            if centres and self._centres else people[:, :2]
         if not np.all(np.isfinite(pose)):
             return np.full_like(people_B, np.nan)
         return pose[:2] + people_B @ rotation_2d(float(pose[2])).T
@@ -101,14 +117,17 @@ class PeopleMotion(LeafSystem):
         scan_time = self._scan_time(context)
         pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         discrete_state.get_mutable_vector(self._snapshots_index).SetFromVector(
-            people_motion.roll(snapshots, scan_time, self._people_W(context, pose),
+            people_motion.roll(snapshots, scan_time, self._people_W(context, pose, True),
                                self._window, self._carry, self._pairing))
         discrete_state.get_mutable_vector(self._scan_pose_index).SetFromVector(
             np.r_[scan_time, pose])
 
     def _calc(self, context, output: BasicVector) -> None:
         snapshots = context.get_discrete_state(self._snapshots_index).value()
-        output.SetFromVector(people_motion.pack(people_motion.motion(
-            snapshots, self._scan_time(context),
-            self._people_W(context, self._pose(context)), self._window, self._carry,
-            self._pairing)))
+        pose = self._pose(context)
+        moving = people_motion.motion(snapshots, self._scan_time(context),
+                                      self._people_W(context, pose, True), self._window,
+                                      self._carry, self._pairing)
+        if self._centres:  # the surface points, with their bodies' velocities
+            moving[:, :2] = self._people_W(context, pose)
+        output.SetFromVector(people_motion.pack(moving))

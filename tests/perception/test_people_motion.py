@@ -211,3 +211,67 @@ def test_the_pairing_parameter_is_checked():
     LidarPeopleParams(motion_pairing="nearest").validate()
     with pytest.raises(ValueError, match="motion_pairing"):
         LidarPeopleParams(motion_pairing="hungarian").validate()
+
+
+def pillar_ranges(angles, centre_B, radius_m: float, max_range_m: float) -> np.ndarray:
+    """Closed-form ranges from B's origin to a circle (a pillar) at ``centre_B``."""
+    u = np.c_[np.cos(angles), np.sin(angles)]
+    along = u @ centre_B
+    disc = radius_m**2 - (centre_B @ centre_B - along**2)
+    r = along - np.sqrt(np.maximum(disc, 0.0))
+    return np.where((disc >= 0.0) & (r > 0.0), r, max_range_m)
+
+
+def pillar_speeds(point: str) -> list[float]:
+    """A pillar of 0.25 m radius stands 0.8 m right of the lidar's path; the robot drives
+    past it at 1.1 m/s. The pillar's speed over the ground given out after each scan while
+    it is within 1.5 m, measured on its candidate's ``point``."""
+    from follower.perception.lidar_people import LidarPeopleParams, detect_people, pack
+    from follower.sensors.lidar import beam_angles
+
+    lidar = LidarParams(num_beams=360, rate_hz=10.0, max_range_m=10.0)
+    angles = beam_angles(lidar)
+    dut = PeopleMotion(lidar, window_s=0.3, offset_s=0.02, carry=True, point=point)
+    context = dut.CreateDefaultContext()
+    simulator = Simulator(dut, context)
+    pillar_W, speeds = np.array([2.0, -0.8]), []
+    for k in range(36):
+        t = 0.1 * k
+        robot = np.array([1.1 * t, 0.0])
+        ranges = pillar_ranges(angles, pillar_W - robot, 0.25, lidar.max_range_m)
+        found = detect_people(ranges, angles, lidar.max_range_m, LidarPeopleParams())
+        assert len(found) == 1
+        dut.GetInputPort("people").FixValue(context, pack(found))
+        dut.GetInputPort("pose_estimate").FixValue(context, [*robot, 0.0])
+        dut.GetInputPort("scan_time").FixValue(context, [t])
+        simulator.AdvanceTo(t + 0.02 + 1e-6)
+        m = pm.unpack(dut.GetOutputPort("people_motion").Eval(context))
+        # The output places it at its surface point, whichever point is measured on.
+        np.testing.assert_allclose(m[0, :2], robot + found[0].surface_xy_m, atol=1e-9)
+        if np.hypot(*(pillar_W - robot)) < 1.5 and np.isfinite(m[0, 2]):
+            speeds.append(float(np.hypot(*m[0, 2:])))
+    assert len(speeds) >= 15
+    return speeds
+
+
+def test_a_pillar_the_robot_drives_past_stands_still_on_its_centre():
+    """Its surface point (the return nearest the sensor) slides round it at ``R v / D``,
+    0.25 * 1.1 / 0.8 = 0.34 m/s abeam: above the safety layer's walking speed (0.3), as park
+    variant 4's pillar read. Its centre, half the candidate's width further along the
+    beam, stands still but for the middle beam and the chord stepping a beam at a time
+    (1 deg: 0.01 m at 0.6 m, over a 0.3 s window)."""
+    surface, centre = pillar_speeds("surface"), pillar_speeds("centre")
+    assert 0.3 < max(surface) < 0.4
+    assert max(centre) < 0.1 and np.median(centre) < 0.06
+    with pytest.raises(ValueError, match="point"):
+        PeopleMotion(LidarParams(num_beams=36, rate_hz=10.0), point="middle")
+
+
+def test_centres_are_half_the_width_further_along_the_beam():
+    from follower.perception.lidar_people import LidarPeopleParams, centres_B
+
+    c = centres_B([[1.0, 1.0], [0.2, -2.0]], [0.4, 0.3], sensor_xy_m=(0.2, 0.4))
+    np.testing.assert_allclose(c, [[1.0 + 0.2 * 0.8, 1.0 + 0.2 * 0.6], [0.2, -2.15]])
+    LidarPeopleParams(motion_point="centre").validate()
+    with pytest.raises(ValueError, match="motion_point"):
+        LidarPeopleParams(motion_point="middle").validate()
