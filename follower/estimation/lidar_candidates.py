@@ -78,20 +78,53 @@ def note_ambiguity(track, people_W: np.ndarray, time_s: float, params,
     the prediction, two of them within ``lidar_merge_gap_m`` of each other: for
     ``lidar_merge_hold_s`` after, they may have merged into one cluster (whose centre may be
     either's) or into one too wide for a person, and one candidate there is no lidar update
-    (park variant 3: a passer-by walking through her place)."""
+    (park variant 3: a passer-by walking through her place).
+
+    With ``lidar_pair_until_standing``, a pair with one or two members of unknown velocity
+    (just seen: their velocity is a window away) is *pending* instead
+    (``track.pending_pair_s``, ``pending_known``, ``pending_xy``): a member measured
+    standing since (a candidate of known velocity slower than ``lidar_standing_speed_mps``
+    within ``lidar_continuity_m`` of where it was) leaves it, and a pair left with fewer
+    than two members was none (doorway variant 21: a jamb end, seen first as she walked
+    past it, held the lidar off her for a second while she turned behind the wall)."""
     if params.lidar_merge_gap_m <= 0.0 or people_W.size == 0:
         return
     people_W, velocity = finite_candidates(people_W, people_velocity_W)
     standing, _ = standing_and_off(velocity, track.mean[2:], params)
+    if params.lidar_pair_until_standing and np.isfinite(track.pending_pair_s):
+        _drop_standing_members(track, people_W[standing], params.lidar_continuity_m)
     close = np.linalg.norm(people_W - track.mean[:2], axis=1) <= params.lidar_ambiguity_radius_m
-    if close_pair(people_W[close & ~standing], params.lidar_merge_gap_m):
+    members = close & ~standing
+    if not close_pair(people_W[members], params.lidar_merge_gap_m):
+        return
+    unknown = members & np.isnan(velocity[:, 0])
+    if params.lidar_pair_until_standing and 1 <= np.count_nonzero(unknown) <= 2:
+        track.pending_pair_s = time_s
+        track.pending_known = int(np.count_nonzero(members & ~unknown))
+        track.pending_xy = np.full(4, np.nan)
+        track.pending_xy[:2 * np.count_nonzero(unknown)] = people_W[unknown].ravel()
+    else:
         track.last_close_pair_s = time_s
+
+
+def _drop_standing_members(track, standing_W: np.ndarray, radius_m: float) -> None:
+    """Clears the pending pair's members of unknown velocity that a standing candidate
+    (``standing_W``) now continues, and the pending pair if fewer than two members remain."""
+    xy = np.asarray(track.pending_xy, dtype=float).reshape(2, 2)
+    for k in range(2):
+        if np.all(np.isfinite(xy[k])) and len(standing_W) and \
+                np.min(np.linalg.norm(standing_W - xy[k], axis=1)) <= radius_m:
+            xy[k] = np.nan
+    track.pending_xy = xy.ravel()
+    if track.pending_known + int(np.count_nonzero(np.isfinite(xy[:, 0]))) < 2:
+        track.pending_pair_s = -np.inf
 
 
 def merge_held(time_s: float, track, params, tolerance_s: float = 0.0) -> bool:
     """Whether two candidates came together near the prediction within the last
-    ``lidar_merge_hold_s`` (one there now may be both, merged)."""
-    return time_s - track.last_close_pair_s <= params.lidar_merge_hold_s + tolerance_s
+    ``lidar_merge_hold_s`` (one there now may be both, merged), the pending pair too."""
+    last = max(track.last_close_pair_s, track.pending_pair_s)
+    return time_s - last <= params.lidar_merge_hold_s + tolerance_s
 
 
 def same_body(people_W, velocity_W, time_s: float, track, params) -> np.ndarray:

@@ -47,6 +47,13 @@ class TrackState:
     gated_last_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
     last_close_pair_s: float = -math.inf
     """When two candidates near the prediction were last close (``lidar_merge_gap_m``)."""
+    pending_pair_s: float = -math.inf
+    """When such a pair was last noted with members of unknown velocity
+    (``lidar_pair_until_standing``; -inf: none, or they were since measured standing)."""
+    pending_known: int = 0  # the pending pair's members of known velocity
+    pending_xy: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    """The pending pair's members of unknown velocity, (x, y) twice in W (NaN: none, or
+    measured standing since)."""
     model_means: np.ndarray = field(default_factory=lambda: np.zeros((imm.MODELS, 4)))
     model_covariances: np.ndarray = field(
         default_factory=lambda: np.tile(np.eye(4), (imm.MODELS, 1, 1)))
@@ -58,10 +65,11 @@ class TrackState:
     def bookkeeping(self) -> np.ndarray:
         """Timers and the stored pose as one vector (for a Drake discrete-state group).
 
-        24 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
+        30 values: filter, stamp, seen and pose times; pose x, y, h; last seen state x, y,
         vx, vy; the last marker time; the last lidar update's time and candidate x, y; the
         gated marker frames' count, first stamp, x, y and last stamp, x, y; the last
-        close pair's time; the update source (last).
+        close pair's time; the pending pair's time, known count and two x, y; the update
+        source (last).
         """
         return np.array(
             [self.filter_time_s, self.last_stamp_s, self.last_seen_s, self.pose_time_s,
@@ -72,7 +80,8 @@ class TrackState:
              float(self.gated_count), self.gated_first_s,
              *np.asarray(self.gated_first_xy, dtype=float), self.gated_last_s,
              *np.asarray(self.gated_last_xy, dtype=float), self.last_close_pair_s,
-             float(self.source)]
+             self.pending_pair_s, float(self.pending_known),
+             *np.asarray(self.pending_xy, dtype=float), float(self.source)]
         )
 
     def models_vector(self) -> np.ndarray:
@@ -113,7 +122,10 @@ class TrackState:
             gated_last_s=float(b[19]),
             gated_last_xy=b[20:22].copy(),
             last_close_pair_s=float(b[22]),
-            source=UpdateSource(int(round(b[23]))),
+            pending_pair_s=float(b[23]),
+            pending_known=int(round(b[24])),
+            pending_xy=b[25:29].copy(),
+            source=UpdateSource(int(round(b[29]))),
         )
 
     def position_sigma_m(self) -> float:

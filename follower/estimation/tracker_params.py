@@ -149,6 +149,11 @@ class TrackerParams:
             the prediction gives no lidar update (the track coasts on its own velocity, or
             follows the marker): a merge lasts while one walks through the other (0.8 s
             for two walkers crossing at 1 m/s).
+        lidar_pair_until_standing: a close pair with members of unknown velocity (just
+            seen) holds only until they are measured standing
+            (:func:`~follower.estimation.lidar_candidates.note_ambiguity`): a door's jamb
+            end, seen first as she walks past it, is no one who could merge with her. Off:
+            any pair holds (doorway variant 21 loses her for 3.7 s).
         marker_override_frames: the marker, seen this many frames in a row (each within
             ``marker_override_radius_m`` of the one before, at most a frame missed between
             them) and gated out of a track the lidar has carried since the marker last
@@ -196,6 +201,7 @@ class TrackerParams:
     lidar_velocity_check_m: float = 0.12
     lidar_merge_gap_m: float = 1.6
     lidar_merge_hold_s: float = 1.0
+    lidar_pair_until_standing: bool = False
     marker_override_frames: int = 3
     marker_override_radius_m: float = 0.4
 

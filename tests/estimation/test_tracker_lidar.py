@@ -1,6 +1,8 @@
 """The tracker with lidar candidates: keeps a person hidden from the camera, never moves to a
 passer-by, never starts a track, lets go after max_lidar_only_s."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -514,3 +516,71 @@ def test_the_lidar_keeps_her_through_a_turn_that_hides_the_marker_when_asked():
     assert state.source == UpdateSource.LIDAR and state.mean[3] < -0.7  # walking -y
     worst_off, state_off = go(False)
     assert worst_off > 1.0 and state_off.status != TrackStatus.TRACKING
+
+
+def through_the_door(t):
+    """Walks along x at 1 m/s through a door at x = 5, then from (5.6, 0) along -y."""
+    if t <= 3.6:
+        return np.array([2.0 + 1.0 * t, 0.0])
+    return np.array([5.6, -0.8 * (t - 3.6)])
+
+
+def door_errors(params, duration_s=6.0):
+    """Doorway variant 21, the tracker alone: the jamb ends (0.55 m either side of her
+    way) become person-like candidates as she walks past them and stand; the marker is
+    hidden once she turns. The velocities are the PeopleMotion kind (against the scan a
+    0.3 s window before): a jamb end just seen has none."""
+    jambs = np.array([[5.0, 0.55], [5.0, -0.55]])
+    dut = TrackManager(params)
+    state, pose, scans, errors = dut.initial_state(), np.zeros(3), [], []
+    for k in range(int(round(duration_s / DT)) + 1):
+        t = k * DT
+        her = through_the_door(t)
+        scans.append(np.array([her, *jambs]) if t >= 3.1 - 1e-9 else np.array([her]))
+        velocity = velocities(scans[-1], scans[-4], 0.3) if k >= 3 else None
+        state, _ = dut.step(state, time_s=t, pose=pose,
+                            measurement=marker(t, her, pose, seen=t < 3.6),
+                            people_W=scans[-1], people_velocity_W=velocity)
+        errors.append(float(np.linalg.norm(state.mean[:2] - her)))
+    return errors, state
+
+
+def test_a_jamb_end_seen_first_beside_her_holds_only_until_it_stands():
+    """Just seen, the jamb ends' velocities are unknown: with her they make a close pair,
+    and the merge hold keeps the lidar off her for a second, while she turns behind the
+    wall and the track coasts straight on until it no longer moves like her (lost). With
+    ``lidar_pair_until_standing`` the pair holds only until they are measured standing
+    (0.3 s later): the lidar keeps her through the turn."""
+    held, _ = door_errors(dataclasses.replace(PARAMS, lidar_pair_until_standing=False))
+    until, state = door_errors(dataclasses.replace(PARAMS, lidar_pair_until_standing=True))
+    assert max(held) > 1.0
+    assert max(until) < 0.3 and state.status == TrackStatus.TRACKING
+    assert state.source == UpdateSource.LIDAR
+
+
+def test_a_walker_just_seen_beside_her_still_makes_a_pair():
+    """The pending pair is dropped only for members measured standing: a passer-by of
+    unknown velocity who then walks keeps the hold (the merge rule of park variant 3)."""
+    from follower.estimation.lidar_candidates import merge_held, note_ambiguity
+    from follower.estimation.track_state import TrackState
+
+    params = dataclasses.replace(PARAMS, lidar_pair_until_standing=True)
+    track = TrackState(mean=np.array([5.0, 0.0, 1.0, 0.0]), covariance=np.eye(4),
+                       status=TrackStatus.TRACKING, distance_bearing=np.zeros(2),
+                       filter_time_s=0.0)
+    her, him = np.array([5.0, 0.0]), np.array([5.0, 0.6])
+    note_ambiguity(track, np.array([her, him]), 1.0, params,
+                   np.array([[1.0, 0.0], [np.nan, np.nan]]))
+    assert track.pending_pair_s == 1.0 and track.pending_known == 1
+    assert merge_held(1.5, track, params)
+    # He walks (0.8 m/s): still a pair, now of known members.
+    note_ambiguity(track, np.array([her + [0.3, 0], him + [0.3, -0.1]]), 1.3, params,
+                   np.array([[1.0, 0.0], [0.8, -0.3]]))
+    assert track.last_close_pair_s == 1.3 and merge_held(2.2, track, params)
+    # Had he stood there instead, the pending pair would be none.
+    track.last_close_pair_s = -np.inf
+    note_ambiguity(track, np.array([her, him]), 1.0, params,
+                   np.array([[1.0, 0.0], [np.nan, np.nan]]))
+    note_ambiguity(track, np.array([her + [0.3, 0], him]), 1.3, params,
+                   np.array([[1.0, 0.0], [0.02, 0.0]]))
+    assert not merge_held(1.31, track, params)
