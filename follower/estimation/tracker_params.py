@@ -152,8 +152,9 @@ class TrackerParams:
         lidar_pair_until_standing: a close pair with members of unknown velocity (just
             seen) holds only until they are measured standing
             (:func:`~follower.estimation.lidar_candidates.note_ambiguity`): a door's jamb
-            end, seen first as she walks past it, is no one who could merge with her. Off:
-            any pair holds (doorway variant 21 loses her for 3.7 s).
+            end, seen first as she walks past it, is no one who could merge with her. Off
+            (sessions 21-22): any pair holds (doorway variant 21 loses her for 3.7 s, RMSE
+            1.0 m; on: 0.14 m, the doorway's p95 RMSE over variants 0-49 0.21 -> 0.18 m).
         marker_override_frames: the marker, seen this many frames in a row (each within
             ``marker_override_radius_m`` of the one before, at most a frame missed between
             them) and gated out of a track the lidar has carried since the marker last
@@ -201,7 +202,7 @@ class TrackerParams:
     lidar_velocity_check_m: float = 0.12
     lidar_merge_gap_m: float = 1.6
     lidar_merge_hold_s: float = 1.0
-    lidar_pair_until_standing: bool = False
+    lidar_pair_until_standing: bool = True
     marker_override_frames: int = 3
     marker_override_radius_m: float = 0.4
 

@@ -79,7 +79,11 @@ class LidarPeopleParams:
             for a body of radius ``R`` at ``D`` from the sensor passed at ``v``: park variant
             4's pillar (0.25 m, 0.8 m away, at 1.1 m/s) read 0.3 m/s, a walker to rule 3,
             which sped the robot into her stop (0.71 m); its centre read 0.03-0.1 m/s.
-            The candidates' positions are their surface points either way.
+            The candidates' positions are their surface points either way. Session 23,
+            variants 0-49 (with ``lidar_pair_until_standing``): the park's closest to her
+            of all runs 0.713 -> 0.842 m, its medians the same; the crowd's the same, its
+            closest to anything 0.019 m less in 40 runs of 50 (not traced), one run more
+            with intrusion (variant 28, 1.6 s: fay walks up the robot's back).
     """
 
     cluster_gap_m: float = 0.12
@@ -91,7 +95,7 @@ class LidarPeopleParams:
     motion_window_s: float = 0.3
     motion_carry: bool = True
     motion_pairing: str = "predicted"
-    motion_point: str = "surface"
+    motion_point: str = "centre"
 
     def validate(self) -> None:
         """Raises ValueError naming the field; ranges: the gap, widths and concavity in
