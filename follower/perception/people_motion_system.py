@@ -102,32 +102,34 @@ class PeopleMotion(LeafSystem):
             return np.asarray(latched[1:], dtype=float)
         return np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
 
-    def _people_W(self, context, pose, centres: bool = False) -> np.ndarray:
-        """The candidates' surface points in W, or (``centres``) the points their
-        velocities are measured on."""
+    def _points_W(self, context, pose) -> tuple[np.ndarray, np.ndarray]:
+        """(the candidates' surface points, the points their velocities are measured on),
+        both (N, 2) in W (the same array unless ``point`` is "centre")."""
         people = unpack(self._people_input.Eval(context))
-        people_B = centres_B(people[:, :2], people[:, 2], self._sensor) \
-            if centres and self._centres else people[:, :2]
+        surface_B = people[:, :2]
         if not np.all(np.isfinite(pose)):
-            return np.full_like(people_B, np.nan)
-        return pose[:2] + people_B @ rotation_2d(float(pose[2])).T
+            surface = np.full_like(surface_B, np.nan)
+            return surface, surface
+        to_W = rotation_2d(float(pose[2])).T
+        surface = pose[:2] + surface_B @ to_W
+        if not self._centres:
+            return surface, surface
+        return surface, pose[:2] + centres_B(surface_B, people[:, 2], self._sensor) @ to_W
 
     def _update(self, context, discrete_state):
         snapshots = context.get_discrete_state(self._snapshots_index).value()
         scan_time = self._scan_time(context)
         pose = np.asarray(self._pose_estimate_input.Eval(context), dtype=float)
         discrete_state.get_mutable_vector(self._snapshots_index).SetFromVector(
-            people_motion.roll(snapshots, scan_time, self._people_W(context, pose, True),
+            people_motion.roll(snapshots, scan_time, self._points_W(context, pose)[1],
                                self._window, self._carry, self._pairing))
         discrete_state.get_mutable_vector(self._scan_pose_index).SetFromVector(
             np.r_[scan_time, pose])
 
     def _calc(self, context, output: BasicVector) -> None:
         snapshots = context.get_discrete_state(self._snapshots_index).value()
-        pose = self._pose(context)
-        moving = people_motion.motion(snapshots, self._scan_time(context),
-                                      self._people_W(context, pose, True), self._window,
-                                      self._carry, self._pairing)
-        if self._centres:  # the surface points, with their bodies' velocities
-            moving[:, :2] = self._people_W(context, pose)
+        surface, measured = self._points_W(context, self._pose(context))
+        moving = people_motion.motion(snapshots, self._scan_time(context), measured,
+                                      self._window, self._carry, self._pairing)
+        moving[:, :2] = surface  # the surface points, with their bodies' velocities
         output.SetFromVector(people_motion.pack(moving))
