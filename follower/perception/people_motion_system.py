@@ -5,7 +5,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from follower.conventions import POSE_SIZE, rotation_2d
 from follower.perception import people_motion
-from follower.perception.lidar_people import MOTION_POINTS, PEOPLE_SIZE, centres_B, unpack
+from follower.perception.lidar_people import (
+    MOTION_POINTS,
+    PEOPLE_SIZE,
+    LidarPeopleParams,
+    centres_B,
+    unpack,
+)
 from follower.sensors.lidar import LidarParams
 
 
@@ -61,9 +67,11 @@ class PeopleMotion(LeafSystem):
         sensor_xy_m: the lidar's position in B [m] (the centres' beams).
     """
 
-    def __init__(self, lidar: LidarParams, window_s: float = 0.3, offset_s: float = 0.0,
-                 carry: bool = False, pairing: str = "predicted", point: str = "surface",
-                 sensor_xy_m=(0.0, 0.0)):
+    def __init__(self, lidar: LidarParams,
+                 window_s: float = LidarPeopleParams.motion_window_s, offset_s: float = 0.0,
+                 carry: bool = LidarPeopleParams.motion_carry,
+                 pairing: str = LidarPeopleParams.motion_pairing,
+                 point: str = LidarPeopleParams.motion_point, sensor_xy_m=(0.0, 0.0)):
         super().__init__()
         if not (np.isfinite(window_s) and window_s > 0.0):
             raise ValueError(f"PeopleMotion: window_s must be > 0, got {window_s}")

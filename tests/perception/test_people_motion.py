@@ -108,7 +108,8 @@ def test_the_system_places_candidates_in_w_and_measures_them_over_the_ground():
     # The robot drives at 0.5 m/s along W's y (heading 90 deg); a person walks along W's x at
     # 1.0 m/s and a pillar stands. In B both move; over the ground only the person does.
     lidar = LidarParams(num_beams=36, rate_hz=10.0)
-    dut = PeopleMotion(lidar, window_s=0.3, offset_s=0.02)
+    # The points given are the bodies' surface points, moving rigidly with them.
+    dut = PeopleMotion(lidar, window_s=0.3, offset_s=0.02, point="surface")
     context = dut.CreateDefaultContext()
     simulator = Simulator(dut, context)
     h = math.pi / 2
@@ -133,7 +134,7 @@ def test_between_scans_the_candidates_stay_where_the_scan_saw_them():
     the robot (0.15 m and 0.5 m/s of bogus velocity 0.1 s on); placed with the scan's pose
     they stand still, as they do."""
     lidar = LidarParams(num_beams=36, rate_hz=10.0)
-    dut = PeopleMotion(lidar, window_s=0.3, offset_s=0.01)
+    dut = PeopleMotion(lidar, window_s=0.3, offset_s=0.01, point="surface")
     context = dut.CreateDefaultContext()
     simulator = Simulator(dut, context)
     pillar_W = np.array([3.0, 1.0])
