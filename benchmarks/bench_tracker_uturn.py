@@ -13,9 +13,14 @@ step, as the ``TargetTracker`` system does (``people_motion`` holds a scan until
 
 Reported per tracker variant, median over the seeds: how long after the truth the tracked
 velocity along her way back (-x) passes 0.5 m/s and 0.9 m/s [s], its worst error in the 2 s
-after she starts to turn [m/s], and the position error of the track from her marker then
-[m]. The follow law's braking cap and feed-forward use that velocity: each 0.1 s late is
-some 0.1 m she walks at the robot before it brakes for her.
+after she starts to turn [m/s], and the worst position error of the track from her marker
+then [m] (once she faces the robot the marker is on her far side and the lidar sees her
+chest: some 0.3 m of it is that). The follow law's braking cap and feed-forward use that
+velocity: each 0.1 s late is some 0.1 m she walks at the robot before it brakes for her.
+The lidar's velocity is the average over the last 0.3-0.6 s, taken as the velocity now: it
+holds the track's velocity back in the turn (position updates alone follow her sooner), but
+without it a track carried on the lidar runs on past a turn on the spot and is lost
+(tests/estimation/test_tracker_lidar.py).
 
 Run: .venv/bin/python benchmarks/bench_tracker_uturn.py
 """
@@ -123,16 +128,16 @@ def run_seed(seed: int, params: TrackerParams) -> dict:
 VARIANTS = {
     "defaults": {},
     "no lidar velocity": {"lidar_velocity_sigma_mps": 0.0},
-    "manoeuvre 6 m/s^2": {"manoeuvre_acceleration_sigma_mps2": 6.0},
     "lidar velocity sigma 0.15": {"lidar_velocity_sigma_mps": 0.15},
     "lidar velocity sigma 0.6": {"lidar_velocity_sigma_mps": 0.6},
-    "velocity lag 0.15 s": {"lidar_velocity_lag_s": 0.15},
-    "velocity lag 0.225 s": {"lidar_velocity_lag_s": 0.225},
-    "velocity lag 0.3 s": {"lidar_velocity_lag_s": 0.3},
+    "manoeuvre 6 m/s^2": {"manoeuvre_acceleration_sigma_mps2": 6.0},
 }
-"""TrackerParams changes tried side by side (also tried, no better than the defaults: the
-scan's candidates moved to the step's time along their velocities, and each scan used at
-one step only instead of at the two the 20 Hz tracker holds it for)."""
+"""TrackerParams changes side by side. Also tried here (session 24, not kept): the scan's
+candidates moved to the step's time along their velocities; each scan used at one step
+only instead of the two the 20 Hz tracker holds it for (both no better than the defaults);
+and the velocity taken as the velocity of half a window ago, each IMM model widening its
+noise by ``(sigma_a lag)^2`` (0.225 s: 0.25 s late against 0.35, but in the closed loop,
+u_turn variants 0-49, her closest 0.012 m nearer in 40 runs of 50; docs/experiments.md)."""
 
 
 def main():

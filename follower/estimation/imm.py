@@ -84,19 +84,15 @@ def predict(means, covs, probs, dt_s: float, sigmas: tuple[float, float],
 
 def update(means, covs, probs, z, R, h=kalman.H) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each model's update with ``z`` (covariance ``R``, measurement matrix ``h``), and the
-    mode probabilities by the models' likelihoods of it. ``R`` is one covariance for all
-    models, or one per model (``(MODELS, m, m)``: a measurement whose error depends on how
-    the target moves, such as a velocity that is an average over a past window)."""
+    mode probabilities by the models' likelihoods of it."""
     means, covs, probs = (np.array(a, dtype=float) for a in (means, covs, probs))
-    R = np.asarray(R, dtype=float)
     log_likelihood = np.empty(MODELS)
     for j in range(MODELS):
-        R_j = R[j] if R.ndim == 3 else R
-        y, S = kalman.innovation(means[j], covs[j], z, R_j, h)
+        y, S = kalman.innovation(means[j], covs[j], z, R, h)
         _, log_det = np.linalg.slogdet(S)
         log_likelihood[j] = -0.5 * (kalman.mahalanobis_squared(y, S) + log_det
                                     + len(y) * math.log(2.0 * math.pi))
-        means[j], covs[j] = kalman.update(means[j], covs[j], z, R_j, h)
+        means[j], covs[j] = kalman.update(means[j], covs[j], z, R, h)
     weighted = np.log(probs) + log_likelihood
     posterior = np.exp(weighted - np.max(weighted))
     return means, covs, _floored(posterior / np.sum(posterior))

@@ -392,7 +392,8 @@ class TrackManager:
         if p.lidar_velocity_sigma_mps > 0.0 and velocity_fits(
                 near, near_velocity, time_s - s.last_lidar_s, s.last_lidar_xy, s.mean[2:],
                 s.covariance[2:, 2:], p):
-            self._update(s, np.r_[near, near_velocity], self._lidar_velocity_R(), np.eye(4))
+            R4 = np.diag([p.lidar_sigma_m**2] * 2 + [p.lidar_velocity_sigma_mps**2] * 2)
+            self._update(s, np.r_[near, near_velocity], R4, np.eye(4))
         else:
             self._update(s, near, R)
         s.last_seen_s = time_s
@@ -400,22 +401,6 @@ class TrackManager:
         s.last_lidar_s, s.last_lidar_xy = time_s, near.copy()
         s.source = UpdateSource.LIDAR
         return True
-
-    def _lidar_velocity_R(self) -> np.ndarray:
-        """The covariance of a lidar update with its velocity, ``[x, y, vx, vy]``: one, or
-        with ``lidar_velocity_lag_s`` one per model of the IMM (each adds the velocity
-        change its acceleration noise allows over the lag)."""
-        p = self.params
-
-        def R(sigma_a: float) -> np.ndarray:
-            velocity_var = p.lidar_velocity_sigma_mps**2 + (sigma_a * p.lidar_velocity_lag_s)**2
-            return np.diag([p.lidar_sigma_m**2] * 2 + [velocity_var] * 2)
-
-        if not self._imm():
-            return R(p.acceleration_sigma_mps2)
-        if p.lidar_velocity_lag_s <= 0.0:
-            return R(0.0)
-        return np.stack([R(p.acceleration_sigma_mps2), R(p.manoeuvre_acceleration_sigma_mps2)])
 
     # -- the filter: one constant-velocity model, or the IMM of two ------------------------
     def _imm(self) -> bool:

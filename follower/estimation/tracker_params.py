@@ -112,14 +112,6 @@ class TrackerParams:
             measured velocity is the average over 0.3-0.6 s (people_motion), a few cm/s
             noisy but late in a turn: 0.3 m/s. Without it a person who turns round on the
             spot is lost (the prediction runs on; tests/estimation/test_tracker_lidar.py).
-        lidar_velocity_lag_s: how long ago the measured velocity held [s]: the average
-            over a window of ``dt`` is the velocity of ``dt / 2`` ago (people_motion's
-            ``dt`` is one to two ``motion_window_s``, 0.3-0.6 s: 0.225 s on average). Each
-            model of the filter adds the change its own acceleration noise allows over that
-            time, ``(sigma_a lag)^2``, to the velocity's variance: the walking model (0.7
-            m/s^2) takes the velocity nearly as measured, the manoeuvring model (3 m/s^2)
-            hardly at all, and follows her turn on her positions. 0: the velocity is
-            taken as the velocity now, by every model alike (sessions 9-23).
         lidar_velocity_gate_mps: a candidate whose velocity differs from the track's by
             more than this is someone else (a passer-by crossing its way) [m/s]. 0.8 (16
             crowd variants: 1.2 let a diagonal crosser 0.9 m/s off take a coasting track;
@@ -205,7 +197,6 @@ class TrackerParams:
     lidar_standing_speed_mps: float = 0.25
     lidar_velocity_gate_mps: float = 0.8
     lidar_velocity_sigma_mps: float = 0.3
-    lidar_velocity_lag_s: float = 0.0
     lidar_continuity_m: float = 0.25
     lidar_continues_marker: bool = True
     lidar_velocity_check_m: float = 0.12
@@ -288,8 +279,7 @@ class TrackerParams:
         )
         non_negative = ("range_sigma_coeff_per_m", "acceleration_sigma_mps2",
                         "manoeuvre_acceleration_sigma_mps2", "gate_min_radius_m",
-                        "offset_s", "lost_extrapolation_s", "max_lidar_only_s",
-                        "lidar_velocity_lag_s")
+                        "offset_s", "lost_extrapolation_s", "max_lidar_only_s")
         for name in positive + non_negative:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
