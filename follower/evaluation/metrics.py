@@ -5,6 +5,8 @@ Only the metrics whose channels the recording holds are computed: a run of the w
 stages add the distance, bearing, estimate and visibility metrics as their channels appear.
 """
 
+import math
+
 import numpy as np
 
 from follower.conventions import TrackStatus
@@ -70,6 +72,40 @@ def _update_times(t: np.ndarray, period_s: float | None, offset_s: float) -> np.
     return np.maximum(offset_s + k * period_s, 0.0)
 
 
+def seen_frame_times(recording: Recording) -> np.ndarray:
+    """The times of the camera frames in which the marker was detected (their stamps, once
+    each; the detector's sample times if it has no stamps)."""
+    meas = recording["detector.measurement"]
+    valid = meas["valid"] > 0.5
+    return np.unique(meas["stamp_s"][valid]) if "stamp_s" in meas.fields else meas.t[valid]
+
+
+def bearing_shares(recording: Recording, standing_mps: float = 0.05) -> dict:
+    """Where ``mean_bearing_rad`` comes from: its frames (the marker seen) split by what the
+    robot was doing then, each share the sum of those frames' true bearings over all the
+    frames, so that the shares add up to the mean bearing [rad]:
+
+    * ``blocked_rad``: the planner's way to her blocked (``planner.steering``'s
+      ``free_way`` 0): the robot steers round something, and sees her to one side by the
+      detour's geometry, not by lag;
+    * ``free_moving_rad``: the way free, the commanded speed over ``standing_mps``;
+    * ``free_standing_rad``: the way free, the robot standing (the bearing's dead band).
+
+    Also ``blocked_fraction`` (of the frames) and ``free_mean_rad``, the mean bearing over
+    the free-way frames alone (NaN if none). Needs the ``planner.steering`` and
+    ``robot.command`` channels (a follow run's recording)."""
+    times = seen_frame_times(recording)
+    _, phi = true_distance_bearing(recording, times)
+    free = recording["planner.steering"].at(times)[:, 1] > 0.5
+    moving = np.abs(recording["robot.command"].at(times)[:, 0]) > standing_mps
+    n = max(len(times), 1)
+    return {"blocked_rad": float(np.sum(phi[~free]) / n),
+            "free_moving_rad": float(np.sum(phi[free & moving]) / n),
+            "free_standing_rad": float(np.sum(phi[free & ~moving]) / n),
+            "blocked_fraction": float(np.mean(~free)) if len(times) else math.nan,
+            "free_mean_rad": float(np.mean(phi[free])) if np.any(free) else math.nan}
+
+
 def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
                    tracker_period_s: float | None = None,
                    tracker_offset_s: float = 0.0) -> dict:
@@ -104,9 +140,7 @@ def follow_metrics(recording: Recording, reference_distance_m: float = 1.0, *,
     out["mean_distance_m"] = float(np.mean(d))
     out["rmse_distance_m"] = float(np.sqrt(np.mean((d - reference_distance_m) ** 2)))
     seen = valid[meas.t >= t0]
-    frame_times = np.unique(meas["stamp_s"][valid]) if "stamp_s" in meas.fields \
-        else meas.t[valid]
-    _, phi_seen = true_distance_bearing(recording, frame_times)
+    _, phi_seen = true_distance_bearing(recording, seen_frame_times(recording))
     out["mean_bearing_rad"] = float(np.mean(phi_seen))
     out["mean_abs_bearing_rad"] = float(np.mean(np.abs(phi_seen)))
     estimate_channel = recording["tracker.estimate"]

@@ -8,6 +8,7 @@ import numpy as np
 from follower.conventions import TrackStatus
 from follower.evaluation.metrics import (
     METRIC_KEYS,
+    bearing_shares,
     compute_metrics,
     follow_metrics,
     odometry_error_m,
@@ -133,6 +134,35 @@ def test_bearing_is_averaged_over_detected_frames_only():
     m = follow_metrics(make_recording(bearing_rad=phi, valid=valid))
     np.testing.assert_allclose(m["mean_bearing_rad"], 0.05)
     np.testing.assert_allclose(m["target_visible_fraction"], 81 / 101)
+
+
+def test_bearing_shares_split_the_mean_bearing_by_the_way_and_add_up_to_it():
+    # 0-1 s: the way blocked, her 0.3 rad to the right; 1-4 s: free and driving, 0.01 rad
+    # left; 4-5 s: free and standing, 0.006 rad left; 2-2.5 s: the marker unseen (0.5 rad).
+    blocked, standing = T < 1.0 - 1e-9, T >= 4.0 - 1e-9
+    phi = np.where(blocked, -0.3, np.where(standing, 0.006, 0.01))
+    valid = np.ones(N)
+    valid[(T >= 2.0) & (T < 2.5)] = 0.0
+    phi = np.where(valid > 0, phi, 0.5)
+    rec = make_recording(bearing_rad=phi, valid=valid)
+    rec.add("planner.steering", T, np.c_[np.zeros(N), ~blocked, np.ones(N)],
+            ("direction_rad", "free_way", "speed_factor"))
+    rec.add("robot.command", T, np.c_[np.where(standing, 0.0, 0.8), np.zeros(N)],
+            ("v_mps", "omega_radps"))
+    shares = bearing_shares(rec)
+    seen = valid > 0
+    n = np.count_nonzero(seen)
+    np.testing.assert_allclose(shares["blocked_rad"], -0.3 * np.count_nonzero(blocked & seen) / n)
+    np.testing.assert_allclose(shares["free_moving_rad"],
+                               0.01 * np.count_nonzero(~blocked & ~standing & seen) / n)
+    np.testing.assert_allclose(shares["free_standing_rad"],
+                               0.006 * np.count_nonzero(standing & seen) / n)
+    np.testing.assert_allclose(shares["blocked_fraction"], np.count_nonzero(blocked) / n)
+    free = ~blocked & seen
+    np.testing.assert_allclose(shares["free_mean_rad"], np.mean(phi[free]))
+    total = shares["blocked_rad"] + shares["free_moving_rad"] + shares["free_standing_rad"]
+    np.testing.assert_allclose(total, follow_metrics(rec)["mean_bearing_rad"], atol=1e-12)
+    assert shares["free_mean_rad"] > 0.0 > follow_metrics(rec)["mean_bearing_rad"]
 
 
 def test_metrics_start_at_the_first_detection():
