@@ -134,7 +134,8 @@ VARIANTS = {
 }
 """TrackerParams changes side by side. Also tried here (session 24, not kept): the scan's
 candidates moved to the step's time along their velocities; each scan used at one step
-only instead of the two the 20 Hz tracker holds it for (both no better than the defaults);
+only instead of the two the 20 Hz tracker holds it for; the velocity measured only when
+within 0.2-0.5 m/s of the track's (all three no better than the defaults);
 and the velocity taken as the velocity of half a window ago, each IMM model widening its
 noise by ``(sigma_a lag)^2`` (0.225 s: 0.25 s late against 0.35, but in the closed loop,
 u_turn variants 0-49, her closest 0.012 m nearer in 40 runs of 50; docs/experiments.md)."""
