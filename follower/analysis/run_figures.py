@@ -55,19 +55,13 @@ from follower.analysis.safety_figures import (  # noqa: F401  (re-exported)
     rule_intervals,
 )
 from follower.conventions import TrackStatus
-from follower.evaluation.metrics import true_distance_bearing
+from follower.evaluation.metrics import seen_frames, true_distance_bearing
 
 
 def frame_times(run: RunData) -> tuple[np.ndarray, np.ndarray]:
-    """``(stamps, rows)``: the time of each frame in which the target was detected, and the
-    row of ``detector.measurement`` holding it (the log holds a detection until the next
-    frame; this keeps one row per frame)."""
-    meas = run.recording["detector.measurement"]
-    valid = np.flatnonzero(meas["valid"] > 0.5)
-    if "stamp_s" not in meas.fields:
-        return meas.t[valid], valid
-    stamps, first = np.unique(meas["stamp_s"][valid], return_index=True)
-    return stamps, valid[first]
+    """``(stamps, rows)`` of the frames in which the target was detected
+    (:func:`~follower.evaluation.metrics.seen_frames`)."""
+    return seen_frames(run.recording)
 
 
 def _reference_distance_m(run: RunData) -> float:

@@ -72,12 +72,22 @@ def _update_times(t: np.ndarray, period_s: float | None, offset_s: float) -> np.
     return np.maximum(offset_s + k * period_s, 0.0)
 
 
-def seen_frame_times(recording: Recording) -> np.ndarray:
-    """The times of the camera frames in which the marker was detected (their stamps, once
-    each; the detector's sample times if it has no stamps)."""
+def seen_frames(recording: Recording) -> tuple[np.ndarray, np.ndarray]:
+    """``(times, rows)``: the time of each camera frame in which the marker was detected
+    (its stamp; the detector's sample time if it has no stamps), and the row of
+    ``detector.measurement`` holding it (the log holds a detection until the next frame;
+    this keeps one row per frame)."""
     meas = recording["detector.measurement"]
-    valid = meas["valid"] > 0.5
-    return np.unique(meas["stamp_s"][valid]) if "stamp_s" in meas.fields else meas.t[valid]
+    valid = np.flatnonzero(meas["valid"] > 0.5)
+    if "stamp_s" not in meas.fields:
+        return meas.t[valid], valid
+    stamps, first = np.unique(meas["stamp_s"][valid], return_index=True)
+    return stamps, valid[first]
+
+
+def seen_frame_times(recording: Recording) -> np.ndarray:
+    """The times of :func:`seen_frames`."""
+    return seen_frames(recording)[0]
 
 
 def bearing_shares(recording: Recording, standing_mps: float = 0.05) -> dict:

@@ -20,11 +20,12 @@ from a passer-by walking another way, the candidates are placed in W with the ro
   walked into the robot's side). A pair must be within ``max_speed_mps * dt`` (no one walks
   faster) and, for an earlier candidate of known velocity, within
   :func:`deviation_gate_m` of its prediction (no one turns or stops harder).
-* With ``carry`` (:func:`motion`; off by default, ``LidarPeopleParams.motion_carry``), a
-  candidate the older snapshot does not pair keeps the velocity it had in the scan before,
-  if it pairs with itself there (its prediction, one scan on). Someone hidden behind
-  another walker when the older snapshot was taken is otherwise of unknown velocity for a
-  window or two after being seen again, and the safety layer takes them for standing
+* With ``carry`` (:func:`motion`'s argument, off unless given; the stack's
+  ``LidarPeopleParams.motion_carry`` is on), a candidate the older snapshot does not pair
+  keeps the velocity it had in the scan before, if it pairs with itself there (its
+  prediction, one scan on). Someone hidden behind another walker when the older snapshot
+  was taken is otherwise of unknown velocity for a window or two after being seen again,
+  and the safety layer takes them for standing
   (crowd variant 15: erin, measured walking at the robot's path 1.6 m ahead, then unknown
   for 0.3 s while the robot sped up from 0.7 to 1.1 m/s).
 * The state is four snapshots (:func:`empty_snapshots`): the older and the newer, and the
